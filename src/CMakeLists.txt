@@ -1,0 +1,3 @@
+# One library per module; the sync core needs nothing but the standard library.
+file(GLOB CHRONOSCAN_SYNC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sync/*.cpp)
+chronoscan_library(sync SOURCES ${CHRONOSCAN_SYNC_SOURCES})
