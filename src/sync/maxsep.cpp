@@ -201,4 +201,29 @@ ClockModel ReferenceFrame::model_from(const MaxSepSolution& sol) const {
   return m;
 }
 
+// ---------------------------------------------------------------------------------
+
+bool MaxSepWindow::in_order(const ReferenceFrame::Points& p) const {
+  const auto& d = solver.upper_bounds();
+  const auto& q = solver.lower_bounds();
+  return (q.empty() || p.lower.t >= q.back().t) && (d.empty() || p.upper.t >= d.back().t);
+}
+
+void MaxSepWindow::add(const ReferenceFrame::Points& p, double half_rtt_s) {
+  solver.add_lower(p.lower);
+  solver.add_upper(p.upper);
+  if (n == 0) {
+    first_t = p.lower.t;
+    delay_sum_s = 0;
+  }
+  delay_sum_s += half_rtt_s;
+  last_t = p.upper.t;
+  ++n;
+}
+
+void MaxSepWindow::clear() {
+  solver.clear();
+  n = 0;
+}
+
 }  // namespace chronoscan::sync

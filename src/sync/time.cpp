@@ -8,6 +8,15 @@ namespace chronoscan::sync {
 std::string validate(const Exchange& e) {
   if (e.client_recv < e.client_send) return "client_recv is earlier than client_send";
   if (e.server_send < e.server_recv) return "server_send is earlier than server_recv";
+  // Every difference the estimators take must fit in int64 nanoseconds (292 years).
+  std::int64_t a = 0, b = 0, c = 0;
+  if (__builtin_sub_overflow(e.client_send.ns(), e.server_recv.ns(), &a) ||
+      __builtin_sub_overflow(e.client_recv.ns(), e.server_send.ns(), &a) ||
+      __builtin_sub_overflow(e.client_recv.ns(), e.client_send.ns(), &b) ||
+      __builtin_sub_overflow(e.server_send.ns(), e.server_recv.ns(), &c) ||
+      __builtin_sub_overflow(b, c, &a)) {
+    return "readings too far apart for nanosecond arithmetic";
+  }
   return {};
 }
 

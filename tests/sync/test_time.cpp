@@ -85,3 +85,10 @@ TEST(Exchange, BoundsFollowEquations64And67) {
   e.client_recv = cs::ClientTime::from_ns(99);
   EXPECT_FALSE(cs::validate(e).empty());
 }
+
+TEST(Exchange, ValidateRejectsReadingsTooFarApart) {
+  const auto big = std::numeric_limits<std::int64_t>::max();
+  cs::Exchange e{cs::ClientTime::from_ns(-big), cs::ServerTime::from_ns(big - 10),
+                 cs::ServerTime::from_ns(big), cs::ClientTime::from_ns(-big + 5)};
+  EXPECT_NE(cs::validate(e).find("too far apart"), std::string::npos);
+}

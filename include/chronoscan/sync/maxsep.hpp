@@ -122,4 +122,24 @@ class ReferenceFrame {
   std::int64_t v_ref_ = 0;
 };
 
+/// A MaxSep solver over a run of exchanges, with the bookkeeping the error model needs.
+struct MaxSepWindow {
+  MaxSepSolver solver;
+  std::size_t n = 0;         ///< exchanges in the window
+  std::int64_t first_t = 0;  ///< relative server time of the first exchange (its t1)
+  std::int64_t last_t = 0;   ///< relative server time of the last exchange (its t2)
+  double delay_sum_s = 0;    ///< sum of the exchanges' half round trips, seconds
+
+  explicit MaxSepWindow(std::size_t hull_capacity = 64) : solver(hull_capacity) {}
+  /// True if p's points do not go back in time on either hull.
+  bool in_order(const ReferenceFrame::Points& p) const;
+  /// Adds an exchange's bound points and its half round trip (seconds).
+  void add(const ReferenceFrame::Points& p, double half_rtt_s = 0);
+  void clear();
+  /// Server time covered, seconds.
+  double span_s() const { return 1e-9 * static_cast<double>(last_t - first_t); }
+  /// Mean half round trip over the window, seconds (0 when empty).
+  double mean_delay_s() const { return n ? delay_sum_s / static_cast<double>(n) : 0.0; }
+};
+
 }  // namespace chronoscan::sync

@@ -96,8 +96,9 @@ struct Exchange {
   }
 };
 
-/// Why an exchange cannot be used: the bounds must come from a causal exchange.
-/// Returns an empty string when the exchange is well formed.
+/// Why an exchange cannot be used: the bounds must come from a causal exchange, and the
+/// differences below must be representable. Returns an empty string when the exchange
+/// is well formed; lower_bound(), upper_bound() and round_trip() require that.
 std::string validate(const Exchange& e);
 
 // ---------------------------------------------------------------------------------

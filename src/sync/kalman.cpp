@@ -1,0 +1,205 @@
+#include "chronoscan/sync/kalman.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "chronoscan/sync/convex_hull.hpp"
+
+namespace chronoscan::sync {
+
+namespace {
+
+// ---- exchange -> relative integer points (same rules in every baseline) -----------
+
+struct RelativeExchange {
+  std::int64_t t_lower = 0;  ///< server_recv - ref_t
+  std::int64_t v_lower = 0;  ///< lower bound - ref_v
+  std::int64_t t_upper = 0;  ///< server_send - ref_t
+  std::int64_t v_upper = 0;  ///< upper bound - ref_v
+};
+
+bool fits_int64(int128 x) {
+  return x >= std::numeric_limits<std::int64_t>::min() &&
+         x <= std::numeric_limits<std::int64_t>::max();
+}
+bool fits_coordinate(int128 x) { return x > -kMaxHullCoordinate && x < kMaxHullCoordinate; }
+
+/// The exchange's points relative to (ref_t, ref_v), computed without overflow. When
+/// `first`, the reference is taken from the exchange itself (server_recv, lower bound).
+UpdateStatus relative_exchange(const Exchange& e, bool first, std::int64_t* ref_t,
+                               std::int64_t* ref_v, RelativeExchange* out) {
+  const int128 t1 = e.server_recv.ns();
+  const int128 t2 = e.server_send.ns();
+  const int128 lower = static_cast<int128>(e.client_send.ns()) - t1;
+  const int128 upper = static_cast<int128>(e.client_recv.ns()) - t2;
+  if (!fits_int64(lower) || !fits_int64(upper)) return UpdateStatus::kOutOfRange;
+  const int128 rt = first ? t1 : static_cast<int128>(*ref_t);
+  const int128 rv = first ? lower : static_cast<int128>(*ref_v);
+  const int128 tl = t1 - rt, tu = t2 - rt, vl = lower - rv, vu = upper - rv;
+  if (!fits_coordinate(tl) || !fits_coordinate(tu) || !fits_coordinate(vl) ||
+      !fits_coordinate(vu)) {
+    return UpdateStatus::kOutOfRange;
+  }
+  if (first) {
+    *ref_t = static_cast<std::int64_t>(rt);
+    *ref_v = static_cast<std::int64_t>(rv);
+  }
+  *out = RelativeExchange{static_cast<std::int64_t>(tl), static_cast<std::int64_t>(vl),
+                          static_cast<std::int64_t>(tu), static_cast<std::int64_t>(vu)};
+  return UpdateStatus::kAccepted;
+}
+
+/// A model from a line given relative to the reference: tau(ref_t + anchor_rel) =
+/// ref_v + offset_rel_ns.
+ClockModel make_model(std::int64_t ref_t, std::int64_t ref_v, std::int64_t anchor_rel,
+                      double offset_rel_ns, double skew) {
+  constexpr double kLimit = 4.0e18;  // keeps the integer conversion defined
+  const double clamped =
+      std::isfinite(offset_rel_ns) ? std::clamp(offset_rel_ns, -kLimit, kLimit) : 0.0;
+  const double whole = std::floor(clamped);
+  ClockModel m;
+  m.anchor = ServerTime::from_ns(ref_t + anchor_rel);
+  m.anchor_offset = Duration(ref_v + static_cast<std::int64_t>(whole));
+  m.anchor_offset_frac = clamped - whole;
+  m.skew = skew;
+  return m;
+}
+
+/// floor(x / 2) for any sign.
+constexpr std::int64_t floor_half(std::int64_t x) {
+  return x / 2 - ((x % 2 != 0 && x < 0) ? 1 : 0);
+}
+
+constexpr double kHalfNsInSeconds = 0.5e-9;
+constexpr double kZ95 = 1.96;
+
+bool finite_nonnegative(double x) { return std::isfinite(x) && x >= 0; }
+bool finite_positive(double x) { return std::isfinite(x) && x > 0; }
+
+}  // namespace
+
+std::string KalmanOptions::validate() const {
+  if (!finite_positive(sigma_init_offset)) return "KalmanOptions.sigma_init_offset must be > 0";
+  if (!finite_positive(sigma_init_skew)) return "KalmanOptions.sigma_init_skew must be > 0";
+  if (!finite_positive(sigma_offset)) return "KalmanOptions.sigma_offset must be > 0";
+  if (!finite_nonnegative(sigma_skew)) return "KalmanOptions.sigma_skew must be >= 0";
+  if (!finite_nonnegative(update_cooldown_secs)) {
+    return "KalmanOptions.update_cooldown_secs must be >= 0";
+  }
+  if (!finite_nonnegative(outlier_threshold)) {
+    return "KalmanOptions.outlier_threshold must be >= 0 (0 disables gating)";
+  }
+  return {};
+}
+
+KalmanEstimator::KalmanEstimator(KalmanOptions options) : options_(options) {
+  if (const std::string why = options_.validate(); !why.empty()) throw std::invalid_argument(why);
+  // 2^62 half-ns (73 years) is beyond any relative time an update can see.
+  const double half_ns = options_.update_cooldown_secs * 2e9;
+  cooldown_t2_ =
+      half_ns >= 0x1p62 ? (std::int64_t{1} << 62) : static_cast<std::int64_t>(std::ceil(half_ns));
+}
+
+UpdateResult KalmanEstimator::update(const Exchange& e) {
+  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
+  if (initialised_ && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
+    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
+  }
+  std::int64_t ref_t = ref_t_;
+  std::int64_t ref_v = ref_v_;
+  RelativeExchange r;
+  const UpdateStatus st = relative_exchange(e, !initialised_, &ref_t, &ref_v, &r);
+  if (st != UpdateStatus::kAccepted) return {st, SyncEvent::kNone};
+
+  last_recv_ = e.server_recv;
+  last_send_ = e.server_send;
+  const std::int64_t t2 = r.t_lower + r.t_upper;  // twice the midpoint time
+  const double z = static_cast<double>(r.v_lower + r.v_upper) * kHalfNsInSeconds;
+
+  if (!initialised_) {
+    initialised_ = true;
+    ref_t_ = ref_t;
+    ref_v_ = ref_v;
+    state_t2_ = t2;
+    x0_ = z;
+    x1_ = 0;
+    p00_ = options_.sigma_init_offset * options_.sigma_init_offset;
+    p01_ = 0;
+    p11_ = options_.sigma_init_skew * options_.sigma_init_skew;
+    used_ = 1;
+    return {UpdateStatus::kAccepted, SyncEvent::kNone};
+  }
+
+  // The cooldown is compared in exact integer half-nanoseconds.
+  if (t2 - state_t2_ < cooldown_t2_) return {UpdateStatus::kAccepted, SyncEvent::kNone};
+  const double dt = static_cast<double>(t2 - state_t2_) * kHalfNsInSeconds;
+
+  // Prediction: x = F x, P = F P F' + dt Q.
+  state_t2_ = t2;
+  x0_ += dt * x1_;
+  p00_ += dt * (2.0 * p01_ + dt * p11_);
+  p01_ += dt * p11_;
+  p11_ += dt * options_.sigma_skew * options_.sigma_skew;
+
+  // Measurement z = H x + noise, H = [1, 0].
+  const double s = p00_ + options_.sigma_offset * options_.sigma_offset;
+  const double residual = z - x0_;
+  const double mahalanobis = std::fabs(residual) / std::sqrt(s);
+  if (options_.outlier_threshold > 0 && mahalanobis > options_.outlier_threshold) {
+    ++outliers_;
+    return {UpdateStatus::kAccepted, SyncEvent::kOutlier};
+  }
+  const double k0 = p00_ / s;
+  const double k1 = p01_ / s;
+  x0_ += k0 * residual;
+  x1_ += k1 * residual;
+  // P = (I - K H) P, written so that it stays symmetric.
+  const double n00 = p00_ * (1.0 - k0);
+  const double n01 = p01_ * (1.0 - k0);
+  const double n11 = p11_ - k1 * p01_;
+  p00_ = std::max(n00, 0.0);
+  p01_ = n01;
+  p11_ = std::max(n11, 0.0);
+  ++used_;
+  return {UpdateStatus::kAccepted, SyncEvent::kNone};
+}
+
+void KalmanEstimator::reset() {
+  initialised_ = false;
+  state_t2_ = 0;
+  x0_ = x1_ = 0;
+  p00_ = p01_ = p11_ = 0;
+  used_ = 0;
+  outliers_ = 0;
+  ref_t_ = ref_v_ = 0;
+  last_recv_ = ServerTime{};
+  last_send_ = ServerTime{};
+}
+
+std::optional<ClockModel> KalmanEstimator::model() const {
+  if (!initialised_) return std::nullopt;
+  const std::int64_t anchor_rel = floor_half(state_t2_);
+  // The state time is anchor_rel or anchor_rel + 1/2 ns: move the offset back to anchor.
+  const double back_ns = 0.5 * static_cast<double>(state_t2_ - 2 * anchor_rel);
+  return make_model(ref_t_, ref_v_, anchor_rel, x0_ * 1e9 - x1_ * back_ns, x1_);
+}
+
+ErrorBound KalmanEstimator::error_bound() const {
+  if (!initialised_) return {};
+  ErrorBound eb;
+  eb.available = true;
+  eb.confidence = 0.95;
+  eb.offset_ns = kZ95 * std::sqrt(p00_) * 1e9;
+  eb.slope = kZ95 * std::sqrt(p11_);
+  eb.from = eb.to = ServerTime::from_ns(ref_t_ + floor_half(state_t2_));
+  return eb;
+}
+
+std::optional<KalmanEstimator::State> KalmanEstimator::state() const {
+  if (!initialised_) return std::nullopt;
+  return State{ServerTime::from_ns(ref_t_ + floor_half(state_t2_)), x0_, x1_, p00_, p01_, p11_};
+}
+
+}  // namespace chronoscan::sync

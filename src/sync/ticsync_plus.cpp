@@ -1,0 +1,267 @@
+#include "chronoscan/sync/ticsync_plus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "chronoscan/sync/error_model.hpp"
+
+namespace chronoscan::sync {
+
+std::string TicSyncPlusOptions::validate() const {
+  if (bank_size < 1 || bank_size > 30) return "bank_size must lie in [1, 30]";
+  if (min_window < 2) return "min_window must be >= 2 exchanges";
+  if (!(detection_confidence > 0 && detection_confidence < 1)) {
+    return "detection_confidence must lie in (0, 1)";
+  }
+  if (!(bound_confidence > 0 && bound_confidence < 1)) return "bound_confidence must lie in (0, 1)";
+  if (!(synchronised_bound_ns > 0)) return "synchronised_bound_ns must be > 0";
+  if (out_of_order_limit < 1) return "out_of_order_limit must be >= 1";
+  if (delay_model) {
+    if (auto m = delay_model->validate(); !m.empty()) return "delay_model: " + m;
+  }
+  if (auto m = delay_fit.validate(); !m.empty()) return "delay_fit: " + m;
+  return {};
+}
+
+TicSyncPlus::TicSyncPlus(const TicSyncPlusOptions& options) : opt_(options), delays_(options.delay_fit) {
+  if (auto m = opt_.validate(); !m.empty()) throw std::invalid_argument("TicSyncPlusOptions: " + m);
+  delays_.set_fixed(opt_.delay_model);
+  bank_.reserve(opt_.bank_size + 1);
+  for (std::size_t i = 0; i <= opt_.bank_size; ++i) {
+    bank_.emplace_back(opt_.hull_capacity);
+  }
+}
+
+void TicSyncPlus::reset() {
+  reset_bank();
+  frame_.clear();
+  delays_.reset();
+  stats_ = {};
+  consecutive_out_of_order_ = 0;
+  since_upset_ = 0;
+  had_upset_ = false;
+  prior_skew_.reset();
+  last_model_.reset();
+}
+
+void TicSyncPlus::reset_bank() {
+  for (MaxSepWindow& m : bank_) m.clear();
+}
+
+// Algorithm 4 (UPDATE-ESTIMATOR-BANK).
+void TicSyncPlus::update_bank(const ReferenceFrame::Points& p, double half_rtt_s) {
+  const std::size_t s = bank_.size() - 1;
+  const std::size_t w = opt_.min_window;
+  if (bank_[1].n == w) {
+    for (std::size_t j = s; j >= 2; --j) {
+      if (bank_[j].n == (w << (j - 1))) bank_[j] = bank_[j - 1];  // copy reuses capacity
+    }
+    bank_[1].clear();
+  }
+  for (MaxSepWindow& m : bank_) m.add(p, half_rtt_s);
+}
+
+std::optional<WeibullParams> TicSyncPlus::window_delay_model(std::size_t i) const {
+  auto w = delays_.model();
+  if (!w) return std::nullopt;
+  // The network may have become slower than the long-run fit says: scale the fit up to
+  // the mean delay seen in this window (mean - location = lambda Gamma(1 + 1/k), 7.54).
+  const MaxSepWindow& m = bank_.at(i);
+  const double local = (m.mean_delay_s() - w->location) / std::tgamma(1.0 + 1.0 / w->shape);
+  if (std::isfinite(local)) w->scale = std::max(w->scale, local);
+  return w;
+}
+
+std::optional<double> TicSyncPlus::min_detectable_slope_error(std::size_t i) const {
+  const MaxSepWindow& m = bank_.at(i);
+  const auto w = window_delay_model(i);
+  if (!w || m.n < 2 || !m.solver.has_solution() || m.last_t <= m.first_t) return std::nullopt;
+  const double period_s = m.span_s() / static_cast<double>(m.n - 1);
+  // The c-quantile of Eq. (7.52) (the N - 1 form; the N form of Table 8.1 is less
+  // conservative and gave false alarms in the small windows).
+  return sync::maxsep_skew_error_bound(m.n, period_s, *w, opt_.detection_confidence);
+}
+
+std::optional<double> TicSyncPlus::min_detectable_offset_error(std::size_t i, std::int64_t t) const {
+  const auto slope = min_detectable_slope_error(i);
+  if (!slope) return std::nullopt;
+  const auto delta_lo = delays_.min_delay_lower_bound_s(opt_.detection_confidence);
+  if (!delta_lo) return std::nullopt;
+  const MaxSepSolution& s = bank_[i].solver.solution();
+  const double sep_err_ns = std::max(0.0, s.separation() - 2e9 * *delta_lo);
+  // Eq. (7.62) about the contact point: eps_sep / 2 + eps |t - t*|.
+  return 0.5 * sep_err_ns + *slope * std::fabs(static_cast<double>(t - s.contact_time));
+}
+
+// Algorithms 5 (DETECT-UPSETS) and 6 (offset test).
+SyncEvent TicSyncPlus::detect_upsets(std::int64_t now_t) {
+  const MaxSepWindow& e0 = bank_[0];
+  if (!e0.solver.has_solution()) return SyncEvent::kNone;
+  const MaxSepSolution& s0 = e0.solver.solution();
+  if (s0.intersecting()) {  // sec. 8.2.1
+    stats_.last_detector = 0;
+    return SyncEvent::kReset;
+  }
+  const auto slope0 = min_detectable_slope_error(0);
+  const auto offset0 = min_detectable_offset_error(0, now_t);
+  if (!slope0 || !offset0) return SyncEvent::kNone;
+  // Algorithm 5 (slopes) and Algorithm 6 (offsets now) for every window against E_0.
+  // A reset moves both, and so does a frequency change in time; the test exceeded by
+  // the larger factor names the upset.
+  double worst = 1.0;
+  SyncEvent event = SyncEvent::kNone;
+  for (std::size_t i = 1; i < bank_.size(); ++i) {
+    const auto slope_i = min_detectable_slope_error(i);
+    const auto offset_i = min_detectable_offset_error(i, now_t);
+    if (!slope_i || !offset_i) continue;
+    const MaxSepSolution& si = bank_[i].solver.solution();
+    const double slope_ratio = std::fabs(si.slope - s0.slope) / (*slope_i + *slope0);
+    const double offset_ratio =
+        std::fabs(si.midline_at(now_t) - s0.midline_at(now_t)) / (*offset_i + *offset0);
+    if (slope_ratio > worst) {
+      worst = slope_ratio;
+      event = SyncEvent::kSkewChange;
+      stats_.last_detector = static_cast<int>(i);
+    }
+    if (offset_ratio > worst) {
+      worst = offset_ratio;
+      event = SyncEvent::kSmallReset;
+      stats_.last_detector = static_cast<int>(i);
+    }
+  }
+  return event;
+}
+
+void TicSyncPlus::restart_after_upset(SyncEvent cause) {
+  // Rapid re-initialisation (sec. 8.2.3): after a reset the oscillators still run at
+  // the old rates, so keep the previous slope until the new E_0 has either converged
+  // past it or clearly disagrees with it. After a frequency change it is known wrong.
+  prior_skew_.reset();
+  if (last_model_ && cause != SyncEvent::kSkewChange) {
+    prior_skew_ = last_model_->skew;
+    prior_skew_bound_ = last_skew_bound_;
+  }
+  reset_bank();
+  had_upset_ = true;
+  since_upset_ = 0;
+}
+
+std::optional<double> TicSyncPlus::skew_bound() const {
+  const MaxSepWindow& e0 = bank_[0];
+  const auto w = window_delay_model(0);
+  if (!w || e0.n < 2 || e0.last_t <= e0.first_t) return std::nullopt;
+  return maxsep_skew_error_bound(e0.n, e0.span_s() / static_cast<double>(e0.n - 1), *w,
+                                 opt_.bound_confidence);
+}
+
+ClockModel TicSyncPlus::prior_model() const {
+  // The lines of maximum separation for a given slope (Eq. 7.26): pushed apart until
+  // they touch the hulls, with the estimate midway, anchored at the latest exchange.
+  const double a = *prior_skew_;
+  const MaxSepSolver& sv = bank_[0].solver;
+  double beta1 = std::numeric_limits<double>::infinity();
+  double beta2 = -std::numeric_limits<double>::infinity();
+  const std::int64_t t_a = bank_[0].last_t;
+  for (const HullPoint& p : sv.upper_bounds().vertices()) {
+    beta1 = std::min(beta1, static_cast<double>(p.v) - a * static_cast<double>(p.t - t_a));
+  }
+  for (const HullPoint& p : sv.lower_bounds().vertices()) {
+    beta2 = std::max(beta2, static_cast<double>(p.v) - a * static_cast<double>(p.t - t_a));
+  }
+  const double mid = 0.5 * (beta1 + beta2);  // tau at t_a, relative to the offset origin
+  const double whole = std::floor(mid);
+  ClockModel m;
+  m.anchor = frame_.time_origin() + Duration(t_a);
+  m.anchor_offset = frame_.offset_origin() + Duration(static_cast<std::int64_t>(whole));
+  m.anchor_offset_frac = mid - whole;
+  m.skew = a;
+  return m;
+}
+
+UpdateResult TicSyncPlus::update(const Exchange& e) {
+  if (!validate(e).empty()) {
+    ++stats_.rejected;
+    return {UpdateStatus::kInvalid, SyncEvent::kNone};
+  }
+  if (!frame_.is_set()) frame_.set(e);
+  auto pts = frame_.points(e);
+  UpdateStatus problem = UpdateStatus::kAccepted;
+  if (!pts) {
+    problem = UpdateStatus::kOutOfRange;
+  } else if (!bank_[0].in_order(*pts)) {
+    problem = UpdateStatus::kOutOfOrder;
+  }
+  SyncEvent event = SyncEvent::kNone;
+  if (problem != UpdateStatus::kAccepted) {
+    if (++consecutive_out_of_order_ < opt_.out_of_order_limit) {
+      ++stats_.rejected;
+      return {problem, SyncEvent::kNone};
+    }
+    // The server clock went back (or leapt) for good: start again from here. The old
+    // slope still describes the oscillators.
+    restart_after_upset(SyncEvent::kReset);
+    frame_.set(e);
+    pts = frame_.points(e);
+    event = SyncEvent::kReset;
+    ++stats_.resets;
+    stats_.last_detector = -1;
+  }
+  consecutive_out_of_order_ = 0;
+  ++stats_.exchanges;
+
+  const bool kept = delays_.add(e);
+  if (!kept) ++stats_.outliers;
+  // Each window keeps the mean of its delays (so its bounds widen when the network
+  // slows), with single outliers capped at 20 scales above the fit's location.
+  double half_rtt_s =
+      0.5e-9 * static_cast<double>(std::max<std::int64_t>(0, e.round_trip().count()));
+  if (const auto w = delays_.model()) half_rtt_s = std::min(half_rtt_s, w->location + 20 * w->scale);
+  update_bank(*pts, half_rtt_s);
+  if (event == SyncEvent::kNone) {
+    event = detect_upsets(pts->upper.t);
+    if (event != SyncEvent::kNone) {
+      if (event == SyncEvent::kReset) ++stats_.resets;
+      if (event == SyncEvent::kSkewChange) ++stats_.skew_changes;
+      if (event == SyncEvent::kSmallReset) ++stats_.small_resets;
+      restart_after_upset(event);
+      for (MaxSepWindow& m : bank_) m.add(*pts, half_rtt_s);
+    }
+  }
+  ++since_upset_;
+
+  const MaxSepWindow& e0 = bank_[0];
+  const auto bound = skew_bound();
+  if (prior_skew_ && e0.solver.has_solution() && bound) {
+    const double disagreement = std::fabs(e0.solver.solution().slope - *prior_skew_);
+    if (*bound < disagreement || *bound < prior_skew_bound_) prior_skew_.reset();
+  }
+  if (prior_skew_) {
+    last_model_ = prior_model();
+  } else if (e0.solver.has_solution()) {
+    last_model_ = frame_.model_from(e0.solver.solution());
+    last_skew_bound_ = bound.value_or(std::numeric_limits<double>::infinity());
+  } else {
+    last_model_.reset();
+  }
+  if (event == SyncEvent::kNone && !kept) event = SyncEvent::kOutlier;
+  return {UpdateStatus::kAccepted, event};
+}
+
+std::optional<ClockModel> TicSyncPlus::model() const { return last_model_; }
+
+ErrorBound TicSyncPlus::error_bound() const {
+  return window_error_bound(bank_[0], frame_, delays_, opt_.bound_confidence);
+}
+
+SyncStatus TicSyncPlus::status() const {
+  if (!model()) return SyncStatus::kUnsynchronised;
+  if (had_upset_ && since_upset_ < opt_.min_window) return SyncStatus::kUpsetRecovering;
+  const ErrorBound b = error_bound();
+  const ServerTime latest = frame_.time_origin() + Duration(bank_[0].last_t);
+  if (!b.available || b.at(latest) > opt_.synchronised_bound_ns) return SyncStatus::kConverging;
+  return SyncStatus::kSynchronised;
+}
+
+}  // namespace chronoscan::sync
