@@ -1,0 +1,3 @@
+find_package(benchmark REQUIRED)
+chronoscan_executable(chronoscan-bench SOURCES bench_sync.cpp
+                      DEPS chronoscan::sync benchmark::benchmark)

@@ -10,6 +10,12 @@ if(CHRONOSCAN_SANITIZE)
   target_link_options(chronoscan_project_options INTERFACE -fsanitize=${CHRONOSCAN_SANITIZE})
 endif()
 
+if(CHRONOSCAN_BUILD_FUZZ)
+  # Coverage instrumentation for libFuzzer in every project target (the fuzz
+  # executables add -fsanitize=fuzzer at link time).
+  target_compile_options(chronoscan_project_options INTERFACE -fsanitize=fuzzer-no-link)
+endif()
+
 # chronoscan_library(<module> SOURCES ... [DEPS ...] [PRIVATE_DEPS ...])
 # Defines target chronoscan_<module>, alias chronoscan::<module>, exported as <module>.
 function(chronoscan_library module)

@@ -15,3 +15,27 @@ function(chronoscan_module_tests module)
 endfunction()
 
 chronoscan_module_tests(sync)
+chronoscan_module_tests(common)
+if(TARGET chronoscan-tests-common)
+  # The CLI's SVG plot writer has no library of its own; its tests live with common's.
+  target_sources(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps/chronoscan/svg_plot.cpp)
+  target_include_directories(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+endif()
+
+# End-to-end tests of the CLI executable.
+if(TARGET chronoscan)
+  find_package(nlohmann_json REQUIRED)
+  chronoscan_executable(chronoscan-tests-cli SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.cpp
+                        DEPS GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(chronoscan-tests-cli PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
+  add_dependencies(chronoscan-tests-cli chronoscan)
+  gtest_discover_tests(chronoscan-tests-cli DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
+endif()
+
+# Install into a scratch prefix and build an example against it with find_package.
+add_test(NAME install.find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -DGENERATOR=${CMAKE_GENERATOR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run.cmake)
+set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 300)

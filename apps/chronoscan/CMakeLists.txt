@@ -1,0 +1,11 @@
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
+
+chronoscan_executable(chronoscan
+  SOURCES main.cpp cli_util.cpp sync_commands.cpp scenarios.cpp demo.cpp svg_plot.cpp
+  DEPS chronoscan::sync chronoscan::common CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
+       Threads::Threads)
+target_compile_definitions(chronoscan PRIVATE CHRONOSCAN_VERSION="${PROJECT_VERSION}")
+install(TARGETS chronoscan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

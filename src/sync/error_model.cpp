@@ -83,6 +83,15 @@ double maxsep_skew_error_bound(std::size_t n, double period_s, const WeibullPara
          std::pow(neg_log_complement(confidence), 1 / p.shape);
 }
 
+double maxsep_skew_error_bound_two_sided(std::size_t n, double period_s, const WeibullParams& p,
+                                         double confidence) {
+  require_params(p);
+  require_confidence(confidence);
+  // 4 exp(-(phi / (psi lambda))^k / 2) = 1 - c.
+  return psi(n, period_s, p.shape) * p.scale *
+         std::pow(2 * std::log(4 / (1 - confidence)), 1 / p.shape);
+}
+
 double required_samples_maxsep(double target_skew_error, double period_s, const WeibullParams& p,
                                double confidence) {
   require_params(p);

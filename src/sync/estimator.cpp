@@ -4,31 +4,44 @@ namespace chronoscan::sync {
 
 std::string_view to_string(SyncEvent e) {
   switch (e) {
-    case SyncEvent::kNone: return "none";
-    case SyncEvent::kReset: return "reset";
-    case SyncEvent::kSkewChange: return "skew_change";
-    case SyncEvent::kSmallReset: return "small_reset";
-    case SyncEvent::kOutlier: return "outlier";
+    case SyncEvent::kNone:
+      return "none";
+    case SyncEvent::kReset:
+      return "reset";
+    case SyncEvent::kSkewChange:
+      return "skew_change";
+    case SyncEvent::kSmallReset:
+      return "small_reset";
+    case SyncEvent::kOutlier:
+      return "outlier";
   }
   return "none";
 }
 
 std::string_view to_string(UpdateStatus s) {
   switch (s) {
-    case UpdateStatus::kAccepted: return "accepted";
-    case UpdateStatus::kInvalid: return "invalid";
-    case UpdateStatus::kOutOfOrder: return "out_of_order";
-    case UpdateStatus::kOutOfRange: return "out_of_range";
+    case UpdateStatus::kAccepted:
+      return "accepted";
+    case UpdateStatus::kInvalid:
+      return "invalid";
+    case UpdateStatus::kOutOfOrder:
+      return "out_of_order";
+    case UpdateStatus::kOutOfRange:
+      return "out_of_range";
   }
   return "invalid";
 }
 
 std::string_view to_string(SyncStatus s) {
   switch (s) {
-    case SyncStatus::kUnsynchronised: return "unsynchronised";
-    case SyncStatus::kConverging: return "converging";
-    case SyncStatus::kSynchronised: return "synchronised";
-    case SyncStatus::kUpsetRecovering: return "upset_recovering";
+    case SyncStatus::kUnsynchronised:
+      return "unsynchronised";
+    case SyncStatus::kConverging:
+      return "converging";
+    case SyncStatus::kSynchronised:
+      return "synchronised";
+    case SyncStatus::kUpsetRecovering:
+      return "upset_recovering";
   }
   return "unsynchronised";
 }

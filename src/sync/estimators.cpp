@@ -12,9 +12,8 @@
 namespace chronoscan::sync {
 
 const std::vector<std::string>& estimator_names() {
-  static const std::vector<std::string> names = {"ticsync+", "maxsep", "moon", "midpoint",
-                                                 "least-squares", "kalman", "switching",
-                                                 "batch-lp"};
+  static const std::vector<std::string> names = {
+      "ticsync+", "maxsep", "moon", "midpoint", "least-squares", "kalman", "switching", "batch-lp"};
   return names;
 }
 

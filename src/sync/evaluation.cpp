@@ -11,7 +11,8 @@ namespace {
 std::vector<UpsetOutcome> upsets_of(const ClockScenario& c) {
   std::vector<UpsetOutcome> u;
   for (const auto& s : c.steps) u.push_back({"reset", s.at_s, s.offset_s, std::nullopt, 0});
-  for (const auto& s : c.skew_changes) u.push_back({"skew_change", s.at_s, s.delta, std::nullopt, 0});
+  for (const auto& s : c.skew_changes)
+    u.push_back({"skew_change", s.at_s, s.delta, std::nullopt, 0});
   for (const auto& d : c.drifts) u.push_back({"drift", d.from_s, d.rate, std::nullopt, 0});
   std::sort(u.begin(), u.end(), [](const auto& a, const auto& b) { return a.at_s < b.at_s; });
   return u;
@@ -91,7 +92,8 @@ ErrorSummary summarize(const std::vector<TracePoint>& trace, double from_s, doub
   if (s.count == 0) return s;
   s.mean_abs_ns /= static_cast<double>(s.count);
   std::sort(abs.begin(), abs.end());
-  s.p95_abs_ns = abs[std::min(abs.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(abs.size())))];
+  s.p95_abs_ns = abs[std::min(abs.size() - 1,
+                              static_cast<std::size_t>(0.95 * static_cast<double>(abs.size())))];
   s.coverage = s.bounded ? static_cast<double>(covered) / static_cast<double>(s.bounded) : 0.0;
   return s;
 }

@@ -8,7 +8,8 @@ namespace {
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -63,7 +64,8 @@ ExchangeCsvResult read_exchange_csv(std::istream& in, std::string_view source,
     }
     if (!got_any) break;
     ++lineno;
-    if (too_long) return fail(lineno, "line longer than " + std::to_string(limits.max_line_bytes) + " bytes");
+    if (too_long)
+      return fail(lineno, "line longer than " + std::to_string(limits.max_line_bytes) + " bytes");
     if (line.find('\0') != std::string::npos) return fail(lineno, "NUL byte in line");
     const std::string_view text = trim(line);
     if (text.empty() || text.front() == '#') continue;
@@ -75,7 +77,8 @@ ExchangeCsvResult read_exchange_csv(std::istream& in, std::string_view source,
         if (i == 0 && f.size() >= 3 && f.substr(0, 3) == "\xEF\xBB\xBF") f.remove_prefix(3);  // BOM
         for (std::size_t k = 0; k < kColumns.size(); ++k) {
           if (f == kColumns[k]) {
-            if (found[k]) return fail(lineno, "column '" + std::string(kColumns[k]) + "' appears twice");
+            if (found[k])
+              return fail(lineno, "column '" + std::string(kColumns[k]) + "' appears twice");
             found[k] = true;
             col[k] = i;
           }
@@ -99,7 +102,8 @@ ExchangeCsvResult read_exchange_csv(std::istream& in, std::string_view source,
     for (std::size_t k = 0; k < kColumns.size(); ++k) {
       const auto v = parse_seconds_ns(fields[col[k]]);
       if (!v) {
-        return fail(lineno, std::string(kColumns[k]) + ": '" + std::string(fields[col[k]].substr(0, 40)) +
+        return fail(lineno, std::string(kColumns[k]) + ": '" +
+                                std::string(fields[col[k]].substr(0, 40)) +
                                 "' is not a number of seconds");
       }
       ns[k] = *v;
@@ -110,7 +114,9 @@ ExchangeCsvResult read_exchange_csv(std::istream& in, std::string_view source,
                       lineno});
   }
   if (in.bad()) return fail(lineno, "read error");
-  if (!have_header) return fail(lineno, "no header line (expected client_send,server_recv,server_send,client_recv)");
+  if (!have_header)
+    return fail(lineno,
+                "no header line (expected client_send,server_recv,server_send,client_recv)");
   return r;
 }
 

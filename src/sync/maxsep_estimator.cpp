@@ -68,7 +68,7 @@ ErrorBound maxsep_error_bound(std::size_t n, double span_s, ServerTime contact,
   // Intersecting hulls (separation < 0) mean the linear model is broken: no bound.
   if (n < 2 || !(span_s > 0) || !(separation_ns >= 0)) return b;
   const double period_s = span_s / static_cast<double>(n - 1);
-  b.slope = maxsep_skew_error_bound(n, period_s, delays, confidence);  // Eq. (7.52)
+  b.slope = maxsep_skew_error_bound_two_sided(n, period_s, delays, confidence);
   const double sep_err_ns = std::max(0.0, separation_ns - 2e9 * std::max(0.0, min_delay_lower_s));
   b.offset_ns = 0.5 * sep_err_ns;
   b.confidence = confidence;

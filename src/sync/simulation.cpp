@@ -49,7 +49,7 @@ double ClockScenario::offset_at(double s) const {
   for (const auto& d : drifts) {
     if (s <= d.from_s) continue;
     const double x = std::min(s, d.to_s) - d.from_s;
-    tau += 0.5 * d.rate * x * x;                                     // during the drift
+    tau += 0.5 * d.rate * x * x;                                         // during the drift
     if (s > d.to_s) tau += d.rate * (d.to_s - d.from_s) * (s - d.to_s);  // skew it left
   }
   return tau;
@@ -91,11 +91,13 @@ ExchangeSimulator::ExchangeSimulator(const SimulationOptions& options)
 
 ClientTime ExchangeSimulator::client_reading(double s) const {
   const double c = s + opt_.clock.offset_at(s);
-  return ClientTime::from_ns(opt_.client_epoch_ns + static_cast<std::int64_t>(std::llround(c * 1e9)));
+  return ClientTime::from_ns(opt_.client_epoch_ns +
+                             static_cast<std::int64_t>(std::llround(c * 1e9)));
 }
 
 ServerTime ExchangeSimulator::server_reading(double s) const {
-  return ServerTime::from_ns(opt_.server_epoch_ns + static_cast<std::int64_t>(std::llround(s * 1e9)));
+  return ServerTime::from_ns(opt_.server_epoch_ns +
+                             static_cast<std::int64_t>(std::llround(s * 1e9)));
 }
 
 double ExchangeSimulator::delay(const DelayModel& m, double at_s) {
@@ -109,10 +111,14 @@ double ExchangeSimulator::delay(const DelayModel& m, double at_s) {
 
 bool ExchangeSimulator::next(SimulatedExchange* out) {
   for (;;) {
-    const double s0 = next_poll_s_;
+    // Poll times from an index, so that they do not drift by accumulated rounding.
+    const double fast_polls =
+        opt_.fast_rate_hz > 0 ? std::ceil(opt_.fast_duration_s * opt_.fast_rate_hz - 1e-9) : 0.0;
+    const double fast_end_s = fast_polls > 0 ? fast_polls / opt_.fast_rate_hz : 0.0;
+    const double i = static_cast<double>(poll_++);
+    const double s0 =
+        i < fast_polls ? i / opt_.fast_rate_hz : fast_end_s + (i - fast_polls) / opt_.rate_hz;
     if (s0 >= opt_.duration_s) return false;
-    const bool fast = opt_.fast_rate_hz > 0 && s0 < opt_.fast_duration_s;
-    next_poll_s_ = s0 + 1.0 / (fast ? opt_.fast_rate_hz : opt_.rate_hz);
     // Draw everything for the exchange before deciding on loss, so that a loss
     // probability does not shift the delay sequence of the other exchanges.
     const double up = delay(opt_.link.up, s0);
@@ -125,8 +131,8 @@ bool ExchangeSimulator::next(SimulatedExchange* out) {
       ++lost_;
       continue;
     }
-    out->exchange = Exchange{client_reading(s0), server_reading(s1), server_reading(s2),
-                             client_reading(s3)};
+    out->exchange =
+        Exchange{client_reading(s0), server_reading(s1), server_reading(s2), client_reading(s3)};
     out->true_server_at_client_recv = server_reading(s3);
     out->true_time_s = s3;
     return true;
@@ -136,7 +142,9 @@ bool ExchangeSimulator::next(SimulatedExchange* out) {
 std::vector<SimulatedExchange> simulate_exchanges(const SimulationOptions& options) {
   ExchangeSimulator sim(options);
   std::vector<SimulatedExchange> out;
-  out.reserve(static_cast<std::size_t>(options.duration_s * std::max(options.rate_hz, options.fast_rate_hz)) + 1);
+  out.reserve(static_cast<std::size_t>(options.duration_s *
+                                       std::max(options.rate_hz, options.fast_rate_hz)) +
+              1);
   SimulatedExchange x;
   while (sim.next(&x)) out.push_back(x);
   return out;

@@ -7,7 +7,8 @@
 namespace chronoscan::sync {
 
 std::string SwitchingOptions::validate() const {
-  if (!(switch_period_s > 0) || !std::isfinite(switch_period_s)) return "switch_period_s must be > 0";
+  if (!(switch_period_s > 0) || !std::isfinite(switch_period_s))
+    return "switch_period_s must be > 0";
   if (!(bound_confidence > 0 && bound_confidence < 1)) return "bound_confidence must lie in (0, 1)";
   if (auto m = delay_fit.validate(); !m.empty()) return "delay_fit: " + m;
   return {};

@@ -25,7 +25,8 @@ std::string TicSyncPlusOptions::validate() const {
   return {};
 }
 
-TicSyncPlus::TicSyncPlus(const TicSyncPlusOptions& options) : opt_(options), delays_(options.delay_fit) {
+TicSyncPlus::TicSyncPlus(const TicSyncPlusOptions& options)
+    : opt_(options), delays_(options.delay_fit) {
   if (auto m = opt_.validate(); !m.empty()) throw std::invalid_argument("TicSyncPlusOptions: " + m);
   delays_.set_fixed(opt_.delay_model);
   bank_.reserve(opt_.bank_size + 1);
@@ -84,7 +85,8 @@ std::optional<double> TicSyncPlus::min_detectable_slope_error(std::size_t i) con
   return sync::maxsep_skew_error_bound(m.n, period_s, *w, opt_.detection_confidence);
 }
 
-std::optional<double> TicSyncPlus::min_detectable_offset_error(std::size_t i, std::int64_t t) const {
+std::optional<double> TicSyncPlus::min_detectable_offset_error(std::size_t i,
+                                                               std::int64_t t) const {
   const auto slope = min_detectable_slope_error(i);
   if (!slope) return std::nullopt;
   const auto delta_lo = delays_.min_delay_lower_bound_s(opt_.detection_confidence);
@@ -217,7 +219,8 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
   // slows), with single outliers capped at 20 scales above the fit's location.
   double half_rtt_s =
       0.5e-9 * static_cast<double>(std::max<std::int64_t>(0, e.round_trip().count()));
-  if (const auto w = delays_.model()) half_rtt_s = std::min(half_rtt_s, w->location + 20 * w->scale);
+  if (const auto w = delays_.model())
+    half_rtt_s = std::min(half_rtt_s, w->location + 20 * w->scale);
   update_bank(*pts, half_rtt_s);
   if (event == SyncEvent::kNone) {
     event = detect_upsets(pts->upper.t);

@@ -29,7 +29,8 @@ bool is_digit(char c) { return c >= '0' && c <= '9'; }
 std::optional<std::int64_t> parse_seconds_ns(std::string_view s) {
   // Trim surrounding blanks (CSV fields may carry them).
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   if (s.empty()) return std::nullopt;
 
   std::size_t i = 0;
@@ -97,8 +98,7 @@ std::optional<std::int64_t> parse_seconds_ns(std::string_view s) {
       digits[static_cast<std::size_t>(keep)] >= '5') {
     ++value;
   }
-  const unsigned long long limit =
-      negative ? 9223372036854775808ull : 9223372036854775807ull;
+  const unsigned long long limit = negative ? 9223372036854775808ull : 9223372036854775807ull;
   if (value > limit) return std::nullopt;
   if (negative) {
     return value == 9223372036854775808ull ? std::numeric_limits<std::int64_t>::min()
@@ -110,8 +110,8 @@ std::optional<std::int64_t> parse_seconds_ns(std::string_view s) {
 std::string format_seconds(std::int64_t ns) {
   const bool negative = ns < 0;
   // Work in unsigned to survive INT64_MIN.
-  const unsigned long long mag = negative ? 0ull - static_cast<unsigned long long>(ns)
-                                          : static_cast<unsigned long long>(ns);
+  const unsigned long long mag =
+      negative ? 0ull - static_cast<unsigned long long>(ns) : static_cast<unsigned long long>(ns);
   const unsigned long long whole = mag / 1000000000ull;
   const unsigned long long frac = mag % 1000000000ull;
   std::string out = negative ? "-" : "";

@@ -5,9 +5,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "chronoscan/sync/error_model.hpp"
+#include "chronoscan/sync/maxsep.hpp"
 #include "chronoscan/sync/weibull.hpp"
 
 namespace cs = chronoscan::sync;
@@ -333,4 +335,49 @@ TEST(ErrorModel, ClosedFormDoesNotBoundTheMaxOfTheAnchoredLines) {
   const AnchoredSimulation sim = simulate_anchored(n, kTablePeriod, p, phi, 50000, seed);
   EXPECT_LT(sim.p_both, 0.05) << "seed " << seed;
   EXPECT_GT(sim.p_either, 0.25) << "seed " << seed;
+}
+
+// The two-sided union bound must hold for the real MaxSep estimator: simulate it. The
+// thesis's one-sided figure (7.52) holds for k = 2.52 but not for the heavy-tailed
+// k = 0.4 of sec. 7.6, where it is exceeded about 10 % of the time at c = 0.95.
+TEST(ErrorModel, TwoSidedBoundCoversTheMaxSepEstimator) {
+  struct Case {
+    double k, lambda;
+    bool thesis_holds;
+  };
+  for (const Case c : {Case{2.52, 350e-6, true}, Case{0.4, 1.35e-3, false}}) {
+    const chronoscan::sync::WeibullParams w{c.k, c.lambda, 0};
+    for (std::size_t n : {20u, 50u, 200u}) {
+      int exceed = 0, exceed_thesis = 0;
+      const int runs = 2000;
+      for (int r = 0; r < runs; ++r) {
+        chronoscan::sync::Rng rng(1000 + static_cast<std::uint64_t>(r) * 7919 + n);
+        chronoscan::sync::MaxSepSolver s;
+        const double alpha = 1e-4;
+        const auto ns = [](double x) { return static_cast<std::int64_t>(std::llround(x * 1e9)); };
+        for (std::size_t i = 0; i < n; ++i) {
+          const double t0 = 0.1 * static_cast<double>(i);
+          const double up = 5e-3 + rng.weibull(w), down = 5e-3 + rng.weibull(w);
+          const double t1 = t0 + up, t2 = t1 + 20e-6;  // server times; client = s + alpha s
+          s.add_lower({ns(t1), ns(alpha * t1 - up)});
+          s.add_upper({ns(t2), ns(alpha * t2 + down)});
+        }
+        const double err = std::fabs(s.solution().slope - alpha);
+        exceed += err > chronoscan::sync::maxsep_skew_error_bound_two_sided(n, 0.1, w, 0.95);
+        exceed_thesis += err > chronoscan::sync::maxsep_skew_error_bound(n, 0.1, w, 0.95);
+      }
+      const std::string ctx =
+          "k " + std::to_string(c.k) + " N " + std::to_string(n) + " (seeds 1000 + 7919 r + N)";
+      EXPECT_LE(exceed, runs * 5 / 100) << ctx;
+      if (c.thesis_holds) {
+        EXPECT_LE(exceed_thesis, runs * 5 / 100) << ctx;
+      } else {
+        EXPECT_GT(exceed_thesis, runs * 5 / 100) << ctx;
+      }
+      RecordProperty("thesis_exceeded_k" + std::to_string(c.k) + "_N" + std::to_string(n),
+                     exceed_thesis);
+      RecordProperty("two_sided_exceeded_k" + std::to_string(c.k) + "_N" + std::to_string(n),
+                     exceed);
+    }
+  }
 }

@@ -232,9 +232,9 @@ TEST(MaxSepSolver, EqualsBruteForceLpOnEveryPrefix) {
       ++checked;
       const cs::MaxSepSolution& s = solver.solution();
       const Q sep{s.separation_num, s.separation_den};
-      ASSERT_TRUE(equal(sep, o.best)) << ctx << ": solver " << s.separation() << " vs LP "
-                                      << static_cast<double>(o.best.num) /
-                                             static_cast<double>(o.best.den);
+      ASSERT_TRUE(equal(sep, o.best))
+          << ctx << ": solver " << s.separation() << " vs LP "
+          << static_cast<double>(o.best.num) / static_cast<double>(o.best.den);
       flats += s.flat;
       intersecting += s.intersecting();
       // Both ends of the optimal slope range give feasible lines through the contacts
@@ -325,7 +325,8 @@ TEST(MaxSepSolver, InvariantUnderTimeAndOffsetShifts) {
       const std::string ctx = describe(seed, static_cast<int>(k + 1));
       ASSERT_TRUE(sa.slope_lo == sb.slope_lo && sa.slope_hi == sb.slope_hi) << ctx;
       ASSERT_EQ(sa.contact_time + dt, sb.contact_time) << ctx;
-      ASSERT_TRUE(equal({sa.separation_num, sa.separation_den}, {sb.separation_num, sb.separation_den}))
+      ASSERT_TRUE(
+          equal({sa.separation_num, sa.separation_den}, {sb.separation_num, sb.separation_den}))
           << ctx;
     }
   }
@@ -335,7 +336,8 @@ TEST(MaxSepSolver, ClearReusesWithoutStaleState) {
   std::mt19937_64 rng(7);
   const Trace tr = random_trace(rng, 20);
   cs::MaxSepSolver s;
-  for (std::size_t k = 0; k < tr.lower.size(); ++k) s.add_lower(tr.lower[k]), s.add_upper(tr.upper[k]);
+  for (std::size_t k = 0; k < tr.lower.size(); ++k)
+    s.add_lower(tr.lower[k]), s.add_upper(tr.upper[k]);
   s.clear();
   EXPECT_FALSE(s.has_solution());
   cs::MaxSepSolver fresh;

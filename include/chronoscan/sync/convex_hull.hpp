@@ -145,7 +145,9 @@ class IncrementalHull {
   const std::vector<HullPoint>& vertices() const { return vertices_; }
 
   /// Slope of the segment from vertex i to vertex i + 1.
-  Slope segment_slope(std::size_t i) const { return Slope::between(vertices_[i], vertices_[i + 1]); }
+  Slope segment_slope(std::size_t i) const {
+    return Slope::between(vertices_[i], vertices_[i + 1]);
+  }
 
   /// Hull value at time t (first vertex's t <= t <= last vertex's t), by linear
   /// interpolation; `hint` is any vertex index, updated to the segment start used.

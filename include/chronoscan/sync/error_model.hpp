@@ -49,6 +49,17 @@ double moon_skew_error_stddev(std::size_t n, double period_s, const WeibullParam
 double maxsep_skew_error_bound(std::size_t n, double period_s, const WeibullParams& p,
                                double confidence);
 
+/// A two-sided bound on |eps| that Theorem 7.4.7 does support: the MaxSep slope lies
+/// between the anchored lines of the two mirror problems, each steeper (or shallower)
+/// than alpha + phi with the Moon-type probability prod(1 - F(phi T i)) ~ exp(-(phi /
+/// (psi lambda))^k / 2), so by the union bound over two lines and two signs
+///   P(|eps| > phi) <= 4 exp(-(phi / (psi lambda))^k / 2) = 1 - c,
+///   phi = psi lambda (2 ln(4 / (1 - c)))^(1/k).
+/// With the same sum approximation as Eq. (7.51). About 1.4-1.5x maxsep_skew_error_bound
+/// for k = 2.5; this is what the estimators report as their bound.
+double maxsep_skew_error_bound_two_sided(std::size_t n, double period_s, const WeibullParams& p,
+                                         double confidence);
+
 /// Eq. (7.60) as printed: the number of samples for MaxSep slope error <= target with
 /// confidence c,
 ///   N >= [-(k + 1) (2 lambda / (eps T))^k ln(1 - c)]^(1/(k+1)) + 1.

@@ -16,11 +16,11 @@ namespace chronoscan::sync {
 
 /// One row of an estimator's trace over a simulated run.
 struct TracePoint {
-  double time_s = 0;           ///< true time of the exchange's client_recv, seconds
+  double time_s = 0;  ///< true time of the exchange's client_recv, seconds
   bool has_estimate = false;
-  double error_ns = 0;         ///< estimated minus true server time at client_recv, ns
-  double bound_ns = 0;         ///< reported bound (infinity if unavailable), ns
-  double skew_error = 0;       ///< estimated minus true skew
+  double error_ns = 0;    ///< estimated minus true server time at client_recv, ns
+  double bound_ns = 0;    ///< reported bound (infinity if unavailable), ns
+  double skew_error = 0;  ///< estimated minus true skew
   SyncEvent event = SyncEvent::kNone;
   SyncStatus status = SyncStatus::kUnsynchronised;
 };
@@ -57,7 +57,7 @@ struct ErrorSummary {
   double mean_abs_ns = 0;
   double max_abs_ns = 0;
   double p95_abs_ns = 0;
-  double coverage = 0;  ///< fraction with |error| <= bound (bound available)
+  double coverage = 0;      ///< fraction with |error| <= bound (bound available)
   std::size_t bounded = 0;  ///< points with a bound available
 };
 ErrorSummary summarize(const std::vector<TracePoint>& trace, double from_s, double to_s);

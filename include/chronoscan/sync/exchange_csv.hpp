@@ -30,8 +30,8 @@ struct ExchangeCsvResult {
 };
 
 struct ExchangeCsvLimits {
-  std::size_t max_line_bytes = 1 << 16;    ///< longer lines are an error
-  std::size_t max_rows = 100'000'000;      ///< more rows are an error
+  std::size_t max_line_bytes = 1 << 16;  ///< longer lines are an error
+  std::size_t max_rows = 100'000'000;    ///< more rows are an error
 };
 
 /// Parses the whole stream. Never throws on bad input: the first malformed line

@@ -24,13 +24,13 @@ namespace chronoscan::sync {
 /// The lines of maximum separation, alpha t + beta1 (upper) and alpha t + beta2 (lower),
 /// in the solver's relative coordinates.
 struct MaxSepSolution {
-  HullPoint upper_contact;  ///< a D vertex on the upper line
-  HullPoint lower_contact;  ///< a Q vertex on the lower line
+  HullPoint upper_contact;        ///< a D vertex on the upper line
+  HullPoint lower_contact;        ///< a Q vertex on the lower line
   std::int64_t contact_time = 0;  ///< t*, where the hulls are closest (a vertex time)
-  Slope slope_lo;           ///< optimal slopes form [slope_lo, slope_hi], exactly; the
-  Slope slope_hi;           ///< range is one slope unless `flat` (either end may be inf)
-  double slope = 0;         ///< alpha: the unique optimum, or mid-range on a flat spot
-  bool flat = false;        ///< a whole range of slopes is optimal (sec. 8.0.1)
+  Slope slope_lo;                 ///< optimal slopes form [slope_lo, slope_hi], exactly; the
+  Slope slope_hi;                 ///< range is one slope unless `flat` (either end may be inf)
+  double slope = 0;               ///< alpha: the unique optimum, or mid-range on a flat spot
+  bool flat = false;              ///< a whole range of slopes is optimal (sec. 8.0.1)
   /// beta1 - beta2 = d(t*), exactly sep_num / sep_den ns. Negative when the hulls
   /// intersect: the data are inconsistent with one line (a clock reset, sec. 8.2.1).
   int128 separation_num = 0;

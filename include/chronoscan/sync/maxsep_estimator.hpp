@@ -55,7 +55,8 @@ class DelayStatistics {
 /// lines of maximum separation moved in by the minimum delay delta, so the midline is
 /// off by at most eps_sep / 2 = ((beta1 - beta2) - 2 delta) / 2 (sec. 7.5.2); away from
 /// t* the slope error adds |eps| |s - t*|, with |eps| bounded at `confidence` from N
-/// samples over `span_s` seconds by Eq. (7.52). This is Eq. (7.62) with the window
+/// samples over `span_s` seconds by maxsep_skew_error_bound_two_sided (Eq. 7.52 made a
+/// valid two-sided bound). This is Eq. (7.62) with the window
 /// length T N replaced by the distance from the contact, which it bounds; delta is
 /// replaced by a lower confidence bound on it (DelayStatistics), which only widens the
 /// bound. Unavailable for fewer than 2 samples or intersecting hulls.
@@ -68,11 +69,11 @@ ErrorBound window_error_bound(const MaxSepWindow& w, const ReferenceFrame& frame
                               const DelayStatistics& delays, double confidence);
 
 struct MaxSepOptions {
-  double bound_confidence = 0.95;        ///< confidence of the reported error bound
-  double synchronised_bound_ns = 1e6;    ///< status is synchronised below this bound, ns
+  double bound_confidence = 0.95;            ///< confidence of the reported error bound
+  double synchronised_bound_ns = 1e6;        ///< status is synchronised below this bound, ns
   std::optional<WeibullParams> delay_model;  ///< known delay model instead of learning it
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
-  std::size_t hull_capacity = 64;        ///< vertices reserved per hull
+  std::size_t hull_capacity = 64;  ///< vertices reserved per hull
   std::string validate() const;
 };
 

@@ -31,8 +31,8 @@ class MoonEstimator final : public ClockEstimator {
   ReferenceFrame frame_;
   LowerHull hull_;
   std::size_t n_ = 0;
-  int128 sum_t_ = 0;       // sum of the relative upper-bound times
-  std::size_t seg_ = 0;    // segment hint: hull_[seg_].t <= t_mid
+  int128 sum_t_ = 0;     // sum of the relative upper-bound times
+  std::size_t seg_ = 0;  // segment hint: hull_[seg_].t <= t_mid
 };
 
 }  // namespace chronoscan::sync

@@ -48,14 +48,14 @@ struct ClockScenario {
 
 /// One direction of the network path: delay = min_delay_s + w, w ~ Weibull(excess).
 struct DelayModel {
-  double min_delay_s = 0.5e-3;                 ///< delta, seconds
-  WeibullParams excess{2.52, 350e-6, 0.0};     ///< w (location is ignored), seconds
+  double min_delay_s = 0.5e-3;              ///< delta, seconds
+  WeibullParams excess{2.52, 350e-6, 0.0};  ///< w (location is ignored), seconds
   std::string validate() const;
 };
 
 struct LinkScenario {
-  DelayModel up;    ///< client -> server (request)
-  DelayModel down;  ///< server -> client (response)
+  DelayModel up;                       ///< client -> server (request)
+  DelayModel down;                     ///< server -> client (response)
   double server_turnaround_s = 20e-6;  ///< t2 - t1 in true time, seconds
   double loss = 0;                     ///< probability an exchange is lost, [0, 1)
   struct LoadChange {
@@ -67,9 +67,9 @@ struct LinkScenario {
 };
 
 struct SimulationOptions {
-  double duration_s = 60;    ///< seconds of true time
-  double rate_hz = 10;       ///< steady polling rate
-  double fast_rate_hz = 0;   ///< initial rate for fast start (sec. 7.5.3); 0 = off
+  double duration_s = 60;      ///< seconds of true time
+  double rate_hz = 10;         ///< steady polling rate
+  double fast_rate_hz = 0;     ///< initial rate for fast start (sec. 7.5.3); 0 = off
   double fast_duration_s = 0;  ///< how long the fast start lasts, seconds
   std::uint64_t seed = 1;
   ClockScenario clock;
@@ -107,7 +107,7 @@ class ExchangeSimulator {
 
   SimulationOptions opt_;
   Rng rng_;
-  double next_poll_s_ = 0;
+  std::size_t poll_ = 0;
   std::size_t lost_ = 0;
 };
 

@@ -16,8 +16,8 @@
 namespace chronoscan::sync {
 
 struct SwitchingOptions {
-  double switch_period_s = 60;       ///< the pending window's span before it takes over
-  double bound_confidence = 0.95;    ///< confidence of the reported error bound
+  double switch_period_s = 60;     ///< the pending window's span before it takes over
+  double bound_confidence = 0.95;  ///< confidence of the reported error bound
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
   std::size_t hull_capacity = 64;
   std::string validate() const;

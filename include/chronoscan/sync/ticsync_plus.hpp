@@ -32,11 +32,11 @@
 namespace chronoscan::sync {
 
 struct TicSyncPlusOptions {
-  std::size_t bank_size = 6;           ///< S, estimators besides E_0 (Algorithm 3)
-  std::size_t min_window = 20;         ///< w, exchanges in E_1's window
-  double detection_confidence = 0.99;  ///< confidence of the upset tests (Algorithms 5, 6)
-  double bound_confidence = 0.95;      ///< confidence of the reported error bound
-  double synchronised_bound_ns = 1e6;  ///< status is synchronised below this bound, ns
+  std::size_t bank_size = 6;                 ///< S, estimators besides E_0 (Algorithm 3)
+  std::size_t min_window = 20;               ///< w, exchanges in E_1's window
+  double detection_confidence = 0.99;        ///< confidence of the upset tests (Algorithms 5, 6)
+  double bound_confidence = 0.95;            ///< confidence of the reported error bound
+  double synchronised_bound_ns = 1e6;        ///< status is synchronised below this bound, ns
   std::optional<WeibullParams> delay_model;  ///< known delay model instead of learning it
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
   std::size_t out_of_order_limit = 3;  ///< consecutive exchanges going back in server time
@@ -88,7 +88,7 @@ class TicSyncPlus final : public ClockEstimator {
   void reset_bank();
   void update_bank(const ReferenceFrame::Points& p, double half_rtt_s);  // Algorithm 4
   std::optional<WeibullParams> window_delay_model(std::size_t i) const;
-  SyncEvent detect_upsets(std::int64_t now_t);         // Algorithms 5 and 6
+  SyncEvent detect_upsets(std::int64_t now_t);  // Algorithms 5 and 6
   void restart_after_upset(SyncEvent cause);
   std::optional<double> skew_bound() const;  // E_0's slope bound at bound_confidence
   ClockModel prior_model() const;

@@ -1,0 +1,48 @@
+// Small helpers shared by the chronoscan subcommands.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "chronoscan/sync/weibull.hpp"
+
+namespace chronoscan::cli {
+
+/// A failure the user can fix (bad input, unwritable output): printed as
+/// "chronoscan: error: <message>" with exit status 1.
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// "weibull:k=2.52,lambda=350e-6" (lambda in seconds; optional rho=<s> for location).
+sync::WeibullParams parse_weibull_spec(const std::string& spec);
+
+/// "a,b,c" -> {"a", "b", "c"} (empty items are an error).
+std::vector<std::string> split_list(const std::string& text, const char* what);
+
+/// "4,8,16" -> {4, 8, 16}.
+std::vector<double> parse_number_list(const std::string& text, const char* what);
+
+/// Progress lines on stderr for long work: at most one per second, and only when stderr
+/// is a terminal unless forced.
+class Progress {
+ public:
+  Progress(std::string what, std::size_t total, bool force = false);
+  void update(std::size_t done);
+  void finish();
+
+ private:
+  std::string what_;
+  std::size_t total_;
+  bool enabled_;
+  std::chrono::steady_clock::time_point last_;
+};
+
+/// Seconds as "1.234567890", or "" for a non-finite value.
+std::string format_seconds_or_empty(double seconds);
+
+}  // namespace chronoscan::cli

@@ -1,0 +1,50 @@
+// chronoscan: precision timing and measurement for robot perception.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include "cli_util.hpp"
+#include "demo.hpp"
+#include "sync_commands.hpp"
+
+#ifndef CHRONOSCAN_VERSION
+#define CHRONOSCAN_VERSION "0.0.0"
+#endif
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "chronoscan - precision timing and measurement for inference with laser and vision\n"
+      "(an implementation of A. Harrison's 2010 Oxford thesis)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("chronoscan ") + CHRONOSCAN_VERSION);
+  app.footer(
+      "Examples:\n"
+      "  chronoscan demo\n"
+      "  chronoscan sync simulate --runs 3000 --seconds 60 --rate 10 --json mc.json\n"
+      "  chronoscan sync replay exchanges.csv --estimator ticsync+ --out estimates.csv\n"
+      "  chronoscan sync bounds --weibull-k 2.52 --weibull-lambda 0.00035 --rate 5 --confidence "
+      "0.95\n"
+      "Run 'chronoscan <command> --help' for more.");
+  chronoscan::cli::add_sync_commands(app);
+  chronoscan::cli::add_demo_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  } catch (const chronoscan::cli::Error& e) {
+    std::fprintf(stderr, "chronoscan: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "chronoscan: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

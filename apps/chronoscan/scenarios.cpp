@@ -1,0 +1,99 @@
+#include "scenarios.hpp"
+
+#include "chronoscan/sync/estimators.hpp"
+
+namespace chronoscan::cli {
+
+namespace cs = chronoscan::sync;
+
+namespace {
+
+// A robot LAN as in the network tests: Weibull(2.52, 350 us) excess over 0.5 ms, 10 Hz.
+cs::SimulationOptions lan(double seconds) {
+  cs::SimulationOptions o;
+  o.duration_s = seconds;
+  o.rate_hz = 10;
+  o.clock.skew = 100e-6;
+  o.clock.initial_offset_s = 0.25;
+  return o;
+}
+
+// The thesis's chapter-8 setting: 5 Hz and a 5 ms minimum delay each way, so that
+// 8 ms resets are smaller than the corridor; a bank of 4 at 4, 8, 16, 32 s.
+cs::SimulationOptions thesis(double seconds) {
+  cs::SimulationOptions o = lan(seconds);
+  o.rate_hz = 5;
+  o.link.up.min_delay_s = o.link.down.min_delay_s = 5e-3;
+  return o;
+}
+
+cs::TicSyncPlusOptions thesis_bank() {
+  cs::TicSyncPlusOptions t;
+  t.bank_size = 4;
+  t.min_window = 20;
+  return t;
+}
+
+}  // namespace
+
+std::vector<NamedScenario> standard_scenarios() {
+  std::vector<NamedScenario> v;
+  {
+    NamedScenario s{"quiet", "LAN, 10 Hz, skew 100 PPM, no upset, 10 min", lan(600), 10, {}};
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{
+        "load-change", "LAN; delay scale x4 at 120 s (Fig. 8.6, 3rd event)", lan(300), 10, {}};
+    s.options.link.load_changes.push_back({120, 4.0});
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{"large-resets",
+                    "LAN; resets +50 ms, -20 ms, hiccup +-30 ms, +500 ms (Fig. 8.2)",
+                    lan(300),
+                    10,
+                    {}};
+    s.options.clock.steps = {{60, 0.05}, {120, -0.02}, {180, 0.03}, {185, -0.03}, {240, 0.5}};
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{"ntp-steps", "LAN; NTP-style steps of +-8 ms and +-500 ms", lan(300), 10, {}};
+    s.options.clock.steps = {{50, 0.008}, {100, -0.008}, {150, 0.5}, {200, -0.5}};
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{"small-resets",
+                    "thesis: 5 Hz, delta 5 ms; 8 ms resets; load x3 at 230 s (Fig. 8.6)",
+                    thesis(300), 20, thesis_bank()};
+    s.options.clock.steps = {{60, 0.008}, {150, -0.008}};
+    s.options.link.load_changes.push_back({230, 3.0});
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{"skew-changes", "thesis: skew +75 PPM at 60 s, -50 PPM at 180 s (Fig. 8.5)",
+                    thesis(300), 20, thesis_bank()};
+    s.options.clock.skew_changes = {{60, 75e-6}, {180, -50e-6}};
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{"lan-skew-change", "LAN; skew +50 PPM at 100 s", lan(300), 10, {}};
+    s.options.clock.skew_changes = {{100, 50e-6}};
+    v.push_back(s);
+  }
+  {
+    NamedScenario s{"drift", "thesis: drift 15 us/s^2 from 60 s to 240 s (Fig. 8.7)", thesis(300),
+                    20, thesis_bank()};
+    s.options.clock.drifts = {{60, 240, 15e-6}};
+    v.push_back(s);
+  }
+  return v;
+}
+
+std::unique_ptr<cs::ClockEstimator> make_scenario_estimator(const std::string& name,
+                                                            const NamedScenario& scenario) {
+  if (name == "ticsync+") return std::make_unique<cs::TicSyncPlus>(scenario.ticsync);
+  return cs::make_estimator(name);
+}
+
+}  // namespace chronoscan::cli

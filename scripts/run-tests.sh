@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Every test suite, as CI runs it: release build + all tests (unit, property, CLI
+# end-to-end, install), the same tests under AddressSanitizer/UndefinedBehaviorSanitizer,
+# libFuzzer runs of every parser of outside input, a benchmark smoke run and a format
+# check. Stops at the first failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+JOBS=${JOBS:-$(nproc)}
+FUZZ_SECONDS=${FUZZ_SECONDS:-60}
+start=$(date +%s)
+step() { printf '\n== %s (%ds)\n' "$*" $(( $(date +%s) - start )); }
+
+step "format check (clang-format)"
+mapfile -t files < <(git ls-files '*.cpp' '*.hpp' 2>/dev/null || find include src apps tests bench fuzz -name '*.[ch]pp')
+clang-format --dry-run --Werror "${files[@]}"
+
+step "release build"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
+cmake --build build -j"$JOBS"
+
+step "tests (release)"
+ctest --test-dir build -j"$JOBS" --output-on-failure --timeout 600
+
+step "sanitizer build (address,undefined)"
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCHRONOSCAN_SANITIZE=address,undefined -DCHRONOSCAN_BUILD_BENCH=OFF
+cmake --build build-asan -j"$JOBS"
+
+step "tests (sanitizers)"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-asan -j"$JOBS" --output-on-failure --timeout 900 -LE install
+
+step "fuzz build (clang, libFuzzer)"
+CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCHRONOSCAN_BUILD_FUZZ=ON -DCHRONOSCAN_SANITIZE=address,undefined \
+  -DCHRONOSCAN_BUILD_APPS=OFF -DCHRONOSCAN_BUILD_TESTS=OFF -DCHRONOSCAN_BUILD_BENCH=OFF
+cmake --build build-fuzz -j"$JOBS"
+
+for target in build-fuzz/bin/fuzz_*; do
+  name=$(basename "$target")
+  step "fuzz $name for ${FUZZ_SECONDS}s"
+  corpus=$(mktemp -d)
+  cp -r "fuzz/corpus/${name#fuzz_}/." "$corpus/" 2>/dev/null || true
+  "$target" -max_total_time="$FUZZ_SECONDS" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+    -print_final_stats=1 "$corpus" 2>&1 | tail -n 12
+  rm -rf "$corpus"
+done
+
+step "benchmark smoke run"
+build/bin/chronoscan-bench --benchmark_filter='BM_Update/(maxsep|ticsync\+)/1000$' \
+  --benchmark_min_time=0.05
+
+step "all passed"

@@ -1,0 +1,193 @@
+// End-to-end tests of the chronoscan CLI: each starts the real executable.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;
+};
+
+// Runs the CLI with `args` (a shell-quoted string) in `dir`; stderr joins stdout.
+Result run(const std::string& args, const fs::path& dir) {
+  const std::string cmd = "cd '" + dir.string() + "' && '" CHRONOSCAN_CLI "' " + args + " 2>&1";
+  Result r;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = ::pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("chronoscan-cli-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(Cli, HelpAndVersion) {
+  const auto h = run("--help", dir_);
+  EXPECT_EQ(h.status, 0);
+  EXPECT_NE(h.out.find("sync"), std::string::npos);
+  EXPECT_NE(h.out.find("demo"), std::string::npos);
+  const auto s = run("sync simulate --help", dir_);
+  EXPECT_EQ(s.status, 0);
+  EXPECT_NE(s.out.find("Example"), std::string::npos);
+  EXPECT_EQ(run("--version", dir_).status, 0);
+  EXPECT_EQ(run("no-such-command", dir_).status, 2);
+  EXPECT_EQ(run("sync simulate --runs notanumber", dir_).status, 2);
+}
+
+TEST_F(Cli, SimulateWritesTheContractJson) {
+  const auto r =
+      run("sync simulate --runs 40 --seconds 10 --rate 10 --delay weibull:k=0.4,lambda=1.35e-3 "
+          "--min-delay 0.005 --seed 3 --estimators moon,maxsep,ticsync+ --json mc.json",
+          dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json j = json::parse(slurp(dir_ / "mc.json"));
+  ASSERT_EQ(j["time_s"].size(), 100u);
+  EXPECT_DOUBLE_EQ(j["time_s"][10].get<double>(), 1.0);
+  for (const char* e : {"moon", "maxsep", "ticsync+"}) {
+    ASSERT_TRUE(j["estimators"].contains(e)) << e;
+    EXPECT_EQ(j["estimators"][e]["skew_abs_error_mean"].size(), 100u);
+    EXPECT_EQ(j["estimators"][e]["offset_abs_error_mean"].size(), 100u);
+    EXPECT_TRUE(j["estimators"][e]["skew_abs_error_mean"][0].is_null());  // one exchange: no line
+    EXPECT_TRUE(j["estimators"][e]["skew_abs_error_mean"][50].is_number());
+  }
+  EXPECT_TRUE(j["predicted"]["maxsep"]["skew_error_expected"][50].is_number());
+  EXPECT_TRUE(j["predicted"]["moon"]["skew_error_expected"][50].is_number());
+  // Moon's offset is biased by the 5 ms minimum delay; MaxSep's is not (sec. 7.6).
+  const double moon = j["estimators"]["moon"]["offset_abs_error_mean"][99].get<double>();
+  const double maxsep = j["estimators"]["maxsep"]["offset_abs_error_mean"][99].get<double>();
+  EXPECT_GT(moon, 4e-3);
+  EXPECT_LT(maxsep, 1e-3);
+  // Same seed, same numbers, whatever the thread count.
+  ASSERT_EQ(
+      run("sync simulate --runs 40 --seconds 10 --rate 10 --delay weibull:k=0.4,lambda=1.35e-3 "
+          "--min-delay 0.005 --seed 3 --estimators moon,maxsep,ticsync+ --threads 1 --json "
+          "mc1.json",
+          dir_)
+          .status,
+      0);
+  EXPECT_EQ(json::parse(slurp(dir_ / "mc1.json"))["estimators"], j["estimators"]);
+}
+
+TEST_F(Cli, SimulateRejectsBadArguments) {
+  EXPECT_EQ(run("sync simulate --runs 1 --delay gamma:k=1", dir_).status, 1);
+  EXPECT_EQ(run("sync simulate --runs 1 --delay weibull:k=-1,lambda=1", dir_).status, 1);
+  EXPECT_EQ(run("sync simulate --runs 1 --estimators maxsep,nope", dir_).status, 1);
+  EXPECT_FALSE(fs::exists(dir_ / "x.json"));
+}
+
+TEST_F(Cli, ReplayIsCausalAndWritesOneRowPerExchange) {
+  // Simulate via the demo's exchange log, then replay it.
+  ASSERT_EQ(run("demo --out d", dir_).status, 0);
+  const auto in = dir_ / "d" / "sync_exchanges.csv";
+  for (const char* est :
+       {"ticsync+", "maxsep", "moon", "midpoint", "least-squares", "kalman", "switching"}) {
+    const auto r = run(
+        std::string("sync replay d/sync_exchanges.csv --estimator ") + est + " --out o.csv", dir_);
+    ASSERT_EQ(r.status, 0) << est << ": " << r.out;
+    std::istringstream rows(slurp(dir_ / "o.csv"));
+    std::string line;
+    std::getline(rows, line);
+    EXPECT_EQ(line, "client_recv,server_time,error_bound,event");
+    std::size_t n = 0;
+    while (std::getline(rows, line)) ++n;
+    EXPECT_EQ(n, 1800u) << est;
+  }
+  // Causality: replaying a prefix gives the same rows as the prefix of the full replay.
+  {
+    std::istringstream src(slurp(in));
+    std::ofstream head(dir_ / "head.csv");
+    std::string line;
+    for (int i = 0; i < 501 && std::getline(src, line); ++i) head << line << '\n';
+  }
+  ASSERT_EQ(run("sync replay d/sync_exchanges.csv --out full.csv", dir_).status, 0);
+  ASSERT_EQ(run("sync replay head.csv --out part.csv", dir_).status, 0);
+  const std::string full = slurp(dir_ / "full.csv"), part = slurp(dir_ / "part.csv");
+  EXPECT_EQ(full.substr(0, part.size()), part);
+}
+
+TEST_F(Cli, ReplayMalformedInputFailsWithTheLineAndWritesNothing) {
+  std::ofstream(dir_ / "bad.csv") << "client_send,server_recv,server_send,client_recv\n"
+                                     "1,2,3,4\n"
+                                     "1.1,2.1,oops,4.1\n";
+  const auto r = run("sync replay bad.csv --out out.csv", dir_);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("bad.csv:3"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir_ / "out.csv"));
+  // Nothing left behind, not even a temporary.
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(e.path().filename(), "bad.csv") << e.path();
+  }
+  EXPECT_EQ(run("sync replay missing.csv --out out.csv", dir_).status, 1);
+  std::ofstream(dir_ / "empty.csv");
+  EXPECT_EQ(run("sync replay empty.csv --out out.csv", dir_).status, 1);
+  EXPECT_EQ(run("sync replay bad.csv --estimator nope --out out.csv", dir_).status, 1);
+}
+
+TEST_F(Cli, BoundsReproducesTable81) {
+  const auto r =
+      run("sync bounds --weibull-k 2.52 --weibull-lambda 0.00035 --rate 5 --confidence 0.95 "
+          "--windows 4,8,16,32,64,128,256,512,1024,2048 --target-skew-ppb 50 --json t.json",
+          dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json j = json::parse(slurp(dir_ / "t.json"));
+  const double thesis[] = {136.39, 51.80, 19.67, 7.47, 2.84, 1.08, 0.41};
+  ASSERT_EQ(j["rows"].size(), 10u);
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_NEAR(j["rows"][i]["min_detectable_skew_ppm"].get<double>(), thesis[i], 0.01 * thesis[i])
+        << i;
+  }
+  EXPECT_EQ(j["rows"][0]["samples"], 20);
+  EXPECT_GT(j["required_samples"]["moon"].get<double>(),
+            j["required_samples"]["maxsep"].get<double>());
+}
+
+TEST_F(Cli, DemoReplacesItsOutputDirectory) {
+  fs::create_directories(dir_ / "chronoscan-demo");
+  std::ofstream(dir_ / "chronoscan-demo" / "stale.txt") << "old";
+  const auto r = run("demo", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("ticsync+"), std::string::npos);
+  for (const char* f : {"summary.json", "sync_corridor.svg", "sync_error.svg", "sync_exchanges.csv",
+                        "sync_truth.csv", "sync_ticsync_estimates.csv"}) {
+    EXPECT_TRUE(fs::exists(dir_ / "chronoscan-demo" / f)) << f;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "chronoscan-demo" / "stale.txt"));
+  const json s = json::parse(slurp(dir_ / "chronoscan-demo" / "summary.json"));
+  EXPECT_EQ(s["sync"]["ticsync_plus_false_alarms"], 0);
+  for (const auto& d : s["sync"]["ticsync_plus_detections"])
+    EXPECT_TRUE(d["detected_after_s"].is_number());
+}
