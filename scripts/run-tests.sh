@@ -36,13 +36,21 @@ CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWit
   -DCHRONOSCAN_BUILD_APPS=OFF -DCHRONOSCAN_BUILD_TESTS=OFF -DCHRONOSCAN_BUILD_BENCH=OFF
 cmake --build build-fuzz -j"$JOBS"
 
+mkdir -p build-fuzz/artifacts
 for target in build-fuzz/bin/fuzz_*; do
   name=$(basename "$target")
   step "fuzz $name for ${FUZZ_SECONDS}s"
   corpus=$(mktemp -d)
   cp -r "fuzz/corpus/${name#fuzz_}/." "$corpus/" 2>/dev/null || true
-  "$target" -max_total_time="$FUZZ_SECONDS" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
-    -print_final_stats=1 "$corpus" 2>&1 | tail -n 12
+  # A crash, sanitizer report, timeout or OOM makes libFuzzer exit non-zero; the input
+  # is kept in build-fuzz/artifacts/.
+  if ! "$target" -max_total_time="$FUZZ_SECONDS" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+      -artifact_prefix=build-fuzz/artifacts/ -print_final_stats=1 "$corpus" > "build-fuzz/$name.log" 2>&1; then
+    tail -n 60 "build-fuzz/$name.log"
+    echo "fuzzing $name failed; reproducer in build-fuzz/artifacts/" >&2
+    exit 1
+  fi
+  grep -E "^Done|stat::number_of_executed_units" "build-fuzz/$name.log" || true
   rm -rf "$corpus"
 done
 

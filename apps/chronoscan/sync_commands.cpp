@@ -268,7 +268,7 @@ void run_replay(const ReplayArgs& a) {
       const cs::ServerTime s = m->to_server(row.exchange.client_recv);
       os << cs::format_seconds(s.ns()) << ',';
       const double b = est->error_bound().at(s);
-      if (std::isfinite(b)) os << cs::format_seconds(static_cast<std::int64_t>(std::ceil(b)));
+      if (std::isfinite(b)) os << cs::format_seconds(cs::detail::saturating_round(std::ceil(b)));
     } else {
       os << ',';
     }

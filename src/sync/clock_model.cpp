@@ -6,12 +6,9 @@
 
 namespace chronoscan::sync {
 
-namespace {
-std::int64_t round_to_int64(double x) { return static_cast<std::int64_t>(std::llround(x)); }
-}  // namespace
-
 Duration ClockModel::offset_at(ServerTime s) const {
-  return anchor_offset + Duration(round_to_int64(offset_residual_ns(s)));
+  return Duration(detail::saturating_add(anchor_offset.count(),
+                                         detail::saturating_round(offset_residual_ns(s))));
 }
 
 double ClockModel::offset_seconds_at(ServerTime s) const {
@@ -19,17 +16,18 @@ double ClockModel::offset_seconds_at(ServerTime s) const {
 }
 
 ClientTime ClockModel::to_client(ServerTime s) const {
-  return ClientTime(s.since_epoch() + offset_at(s));
+  return ClientTime::from_ns(detail::saturating_add(s.ns(), offset_at(s).count()));
 }
 
 double ClockModel::to_server_relative_ns(ClientTime c) const {
   // c = s + tau(s) with s = anchor + x:  c - anchor - anchor_offset = x + frac + skew*x
-  const std::int64_t delta = c.ns() - anchor.ns() - anchor_offset.count();
+  const std::int64_t delta =
+      detail::saturating_sub(detail::saturating_sub(c.ns(), anchor.ns()), anchor_offset.count());
   return (static_cast<double>(delta) - anchor_offset_frac) / (1.0 + skew);
 }
 
 ServerTime ClockModel::to_server(ClientTime c) const {
-  return anchor + Duration(round_to_int64(to_server_relative_ns(c)));
+  return anchor + Duration(detail::saturating_round(to_server_relative_ns(c)));
 }
 
 double ErrorBound::at(ServerTime s) const {

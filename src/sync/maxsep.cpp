@@ -188,12 +188,20 @@ std::optional<ReferenceFrame::Points> ReferenceFrame::points(const Exchange& e) 
   return p;
 }
 
+std::optional<ReferenceFrame::Points> ReferenceFrame::locate(const Exchange& e) {
+  if (set_) return points(e);
+  set(e);
+  auto p = points(e);
+  if (!p) clear();
+  return p;
+}
+
 ClockModel ReferenceFrame::model_from(const MaxSepSolution& sol) const {
   const std::int64_t t = sol.contact_time;
   const std::int64_t base = sol.upper_contact.v + sol.lower_contact.v;  // < 2^62
   ClockModel m;
-  m.anchor = ServerTime::from_ns(t_ref_ + t);
-  m.anchor_offset = Duration(v_ref_ + base / 2);
+  m.anchor = ServerTime::from_ns(detail::saturating_add(t_ref_, t));
+  m.anchor_offset = Duration(detail::saturating_add(v_ref_, base / 2));
   m.anchor_offset_frac =
       0.5 * static_cast<double>(base % 2) +
       0.5 * sol.slope * static_cast<double>((t - sol.upper_contact.t) + (t - sol.lower_contact.t));

@@ -113,8 +113,7 @@ void MaxSepEstimator::reset() {
 
 UpdateResult MaxSepEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (!frame_.is_set()) frame_.set(e);
-  const auto pts = frame_.points(e);
+  const auto pts = frame_.locate(e);
   if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
   if (!window_.in_order(*pts)) return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
   window_.add(*pts);

@@ -14,8 +14,7 @@ void MoonEstimator::reset() {
 
 UpdateResult MoonEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (!frame_.is_set()) frame_.set(e);
-  const auto pts = frame_.points(e);
+  const auto pts = frame_.locate(e);
   if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
   if (!hull_.empty() && pts->upper.t < hull_.back().t) {
     return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
@@ -48,7 +47,7 @@ std::optional<ClockModel> MoonEstimator::model() const {
   const double slope = hull_.segment_slope(*s).value();
   ClockModel m;
   m.anchor = frame_.time_origin() + Duration(a.t);
-  m.anchor_offset = frame_.offset_origin() + Duration(a.v);
+  m.anchor_offset = Duration(detail::saturating_add(frame_.offset_origin().count(), a.v));
   m.anchor_offset_frac = 0;
   m.skew = slope;
   return m;

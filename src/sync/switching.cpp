@@ -32,8 +32,7 @@ void SwitchingEstimator::reset() {
 
 UpdateResult SwitchingEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (!frame_.is_set()) frame_.set(e);
-  const auto pts = frame_.points(e);
+  const auto pts = frame_.locate(e);
   if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
   if (!active_.in_order(*pts) || !pending_.in_order(*pts)) {
     return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};

@@ -173,10 +173,11 @@ ClockModel TicSyncPlus::prior_model() const {
     beta2 = std::max(beta2, static_cast<double>(p.v) - a * static_cast<double>(p.t - t_a));
   }
   const double mid = 0.5 * (beta1 + beta2);  // tau at t_a, relative to the offset origin
-  const double whole = std::floor(mid);
+  const double whole = static_cast<double>(detail::saturating_round(std::floor(mid)));
   ClockModel m;
   m.anchor = frame_.time_origin() + Duration(t_a);
-  m.anchor_offset = frame_.offset_origin() + Duration(static_cast<std::int64_t>(whole));
+  m.anchor_offset = Duration(
+      detail::saturating_add(frame_.offset_origin().count(), detail::saturating_round(whole)));
   m.anchor_offset_frac = mid - whole;
   m.skew = a;
   return m;
@@ -187,8 +188,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
     ++stats_.rejected;
     return {UpdateStatus::kInvalid, SyncEvent::kNone};
   }
-  if (!frame_.is_set()) frame_.set(e);
-  auto pts = frame_.points(e);
+  auto pts = frame_.locate(e);
   UpdateStatus problem = UpdateStatus::kAccepted;
   if (!pts) {
     problem = UpdateStatus::kOutOfRange;
@@ -203,9 +203,16 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
     }
     // The server clock went back (or leapt) for good: start again from here. The old
     // slope still describes the oscillators.
+    ReferenceFrame fresh;
+    fresh.set(e);
+    const auto fresh_pts = fresh.points(e);
+    if (!fresh_pts) {  // this exchange alone spans more than the hulls can hold
+      ++stats_.rejected;
+      return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+    }
     restart_after_upset(SyncEvent::kReset);
-    frame_.set(e);
-    pts = frame_.points(e);
+    frame_ = fresh;
+    pts = fresh_pts;
     event = SyncEvent::kReset;
     ++stats_.resets;
     stats_.last_detector = -1;

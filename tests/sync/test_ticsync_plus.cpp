@@ -8,12 +8,15 @@
 #include <new>
 #include <string>
 
+#include "chronoscan/sync/estimators.hpp"
 #include "chronoscan/sync/evaluation.hpp"
 #include "chronoscan/sync/ticsync_plus.hpp"
 
 namespace cs = chronoscan::sync;
 
 // ---- allocation counting for the no-allocation-per-update property ------------------
+// (GCC flags free() of operator new's memory once both are inlined; here both are ours.)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
@@ -268,4 +271,23 @@ TEST(TicSyncPlusOptions, ValidationNamesTheField) {
   o = {};
   o.detection_confidence = 1.0;
   EXPECT_NE(o.validate().find("detection_confidence"), std::string::npos);
+}
+
+// Found by fuzz_estimators: an exchange whose own bounds span more than the hulls can
+// hold must neither become the reference reading nor restart TICSync+ on bad points.
+TEST(AllEstimators, HostileExchangesDoNotPoisonTheReference) {
+  const auto xs = cs::simulate_exchanges(lan(8, 30));
+  const std::int64_t big = std::int64_t{1} << 62;
+  const cs::Exchange hostile{cs::ClientTime::from_ns(0), cs::ServerTime::from_ns(big),
+                             cs::ServerTime::from_ns(big), cs::ClientTime::from_ns(big)};
+  for (const auto& name : cs::estimator_names()) {
+    auto est = cs::make_estimator(name);
+    for (int i = 0; i < 5; ++i) EXPECT_FALSE(est->update(hostile).accepted()) << name;
+    for (const auto& x : xs) est->update(x.exchange);
+    const auto s = est->to_server_time(xs.back().exchange.client_recv);
+    ASSERT_TRUE(s.has_value()) << name;
+    const double err =
+        static_cast<double>((s->time - xs.back().true_server_at_client_recv).count());
+    EXPECT_LT(std::fabs(err), name == "moon" ? 2e6 : 1e6) << name;
+  }
 }

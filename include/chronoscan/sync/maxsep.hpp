@@ -110,6 +110,8 @@ class ReferenceFrame {
   /// The exchange's bound points, or nullopt if a coordinate would leave the hull range
   /// (|x| >= 2^61 ns) or overflow.
   std::optional<Points> points(const Exchange& e) const;
+  /// As points(), but the first exchange whose points fit becomes the reference.
+  std::optional<Points> locate(const Exchange& e);
   /// A relative time (ns) for server reading s, if in range.
   std::optional<std::int64_t> relative_time(ServerTime s) const;
 

@@ -26,7 +26,36 @@ namespace chronoscan::sync {
 /// A span of time on one clock, in integer nanoseconds.
 using Duration = std::chrono::duration<std::int64_t, std::nano>;
 
+namespace detail {
+/// int64 addition and subtraction that saturate instead of overflowing (readings from
+/// hostile input must never be undefined behaviour).
+constexpr std::int64_t saturating_add(std::int64_t a, std::int64_t b) {
+  std::int64_t r = 0;
+  if (__builtin_add_overflow(a, b, &r)) {
+    return b > 0 ? std::numeric_limits<std::int64_t>::max()
+                 : std::numeric_limits<std::int64_t>::min();
+  }
+  return r;
+}
+constexpr std::int64_t saturating_sub(std::int64_t a, std::int64_t b) {
+  std::int64_t r = 0;
+  if (__builtin_sub_overflow(a, b, &r)) {
+    return b < 0 ? std::numeric_limits<std::int64_t>::max()
+                 : std::numeric_limits<std::int64_t>::min();
+  }
+  return r;
+}
+/// Nearest int64 to x, saturating at the ends of the range (0 for NaN).
+inline std::int64_t saturating_round(double x) {
+  if (!(x == x)) return 0;
+  if (x >= 9.2233720368547748e18) return std::numeric_limits<std::int64_t>::max();
+  if (x <= -9.2233720368547748e18) return std::numeric_limits<std::int64_t>::min();
+  return static_cast<std::int64_t>(std::llround(x));
+}
+}  // namespace detail
+
 /// A reading of one particular clock, `Tag` naming which (ClientClock, ServerClock).
+/// Arithmetic saturates at the ends of the int64 range (+-292 years) rather than wrap.
 template <class Tag>
 class ClockTime {
  public:
@@ -43,16 +72,18 @@ class ClockTime {
   double to_seconds() const { return static_cast<double>(ns_) * 1e-9; }
 
   constexpr ClockTime& operator+=(Duration d) {
-    ns_ += d.count();
+    ns_ = detail::saturating_add(ns_, d.count());
     return *this;
   }
   constexpr ClockTime& operator-=(Duration d) {
-    ns_ -= d.count();
+    ns_ = detail::saturating_sub(ns_, d.count());
     return *this;
   }
   friend constexpr ClockTime operator+(ClockTime t, Duration d) { return t += d; }
   friend constexpr ClockTime operator-(ClockTime t, Duration d) { return t -= d; }
-  friend constexpr Duration operator-(ClockTime a, ClockTime b) { return Duration(a.ns_ - b.ns_); }
+  friend constexpr Duration operator-(ClockTime a, ClockTime b) {
+    return Duration(detail::saturating_sub(a.ns_, b.ns_));
+  }
 
   friend constexpr bool operator==(ClockTime a, ClockTime b) { return a.ns_ == b.ns_; }
   friend constexpr bool operator!=(ClockTime a, ClockTime b) { return a.ns_ != b.ns_; }
@@ -75,7 +106,7 @@ using ServerTime = ClockTime<ServerClock>;
 /// The offset tau = C_c - C_s (Eq. 6.1) between a client and a server reading, in ns.
 /// This is the one sanctioned place where readings of the two clocks meet.
 constexpr Duration offset_between(ClientTime client, ServerTime server) {
-  return Duration(client.ns() - server.ns());
+  return Duration(detail::saturating_sub(client.ns(), server.ns()));
 }
 
 /// One two-way exchange (Figure 6.1): client send t0, server receive t1, server send
@@ -92,7 +123,8 @@ struct Exchange {
   constexpr Duration upper_bound() const { return offset_between(client_recv, server_send); }
   /// Round-trip network time (t3 - t0) - (t2 - t1); the server's turnaround is excluded.
   constexpr Duration round_trip() const {
-    return (client_recv - client_send) - (server_send - server_recv);
+    return Duration(detail::saturating_sub((client_recv - client_send).count(),
+                                           (server_send - server_recv).count()));
   }
 };
 
@@ -115,7 +147,7 @@ std::string format_seconds(std::int64_t ns);
 
 template <class Tag>
 ClockTime<Tag> ClockTime<Tag>::from_seconds(double seconds) {
-  return ClockTime(Duration(static_cast<std::int64_t>(std::llround(seconds * 1e9))));
+  return ClockTime(Duration(detail::saturating_round(seconds * 1e9)));
 }
 
 }  // namespace chronoscan::sync
