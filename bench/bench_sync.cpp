@@ -12,6 +12,7 @@
 
 #include "chronoscan/sync/batch_lp.hpp"
 #include "chronoscan/sync/estimators.hpp"
+#include "chronoscan/sync/maxsep.hpp"
 #include "chronoscan/sync/maxsep_estimator.hpp"
 #include "chronoscan/sync/moon.hpp"
 #include "chronoscan/sync/simulation.hpp"
@@ -67,7 +68,23 @@ void BM_Update(benchmark::State& state, std::string name) {
 // the O(1) of the hull algorithms. Times `extra` updates after an untimed warm-up.
 void BM_UpdateAt(benchmark::State& state, std::string name) {
   const auto n = static_cast<std::size_t>(state.range(0));
-  const std::size_t extra = name == "batch-lp" ? 10 : 1000;
+  if (name == "batch-lp") {
+    // Feeding the batch LP N exchanges would solve N LPs first; an update at N is one
+    // solve of the LP (6.24) on N exchanges, so time exactly that.
+    const auto& xs = exchanges(n);
+    std::vector<cs::HullPoint> upper, lower;
+    cs::ReferenceFrame frame;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto p = frame.locate(xs[i]);
+      upper.push_back(p->upper);
+      lower.push_back(p->lower);
+    }
+    for (auto _ : state) benchmark::DoNotOptimize(cs::solve_maxsep_lp(upper, lower));
+    state.counters["ns_per_exchange"] = benchmark::Counter(
+        static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    return;
+  }
+  const std::size_t extra = 1000;
   const auto& xs = exchanges(n + extra);
   auto est = make(name);
   for (auto _ : state) {
@@ -124,7 +141,6 @@ void register_all() {
     if (name == "batch-lp") b->Iterations(1);
     auto* at = benchmark::RegisterBenchmark(("BM_UpdateAt/" + name).c_str(), BM_UpdateAt, name);
     at->Arg(1000)->Arg(10000)->Arg(60000)->Unit(benchmark::kMicrosecond);
-    if (name == "batch-lp") at->Iterations(2);
   }
   benchmark::RegisterBenchmark("BM_HullSize24h", BM_HullSize24h)
       ->Unit(benchmark::kMillisecond)

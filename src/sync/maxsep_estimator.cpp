@@ -16,6 +16,7 @@ OnlineWeibullOptions DelayStatistics::default_options() {
   o.gate_sigma = 5.0;
   o.gate_warmup = 20;
   o.mme.min_shape = 2.0;  // the k > 2 restriction of sec. 8.1.2
+  o.refit_every = 10;     // the statistics change slowly; the MME is the costly part
   return o;
 }
 

@@ -64,37 +64,53 @@ void TicSyncPlus::update_bank(const ReferenceFrame::Points& p, double half_rtt_s
   for (MaxSepWindow& m : bank_) m.add(p, half_rtt_s);
 }
 
-std::optional<WeibullParams> TicSyncPlus::window_delay_model(std::size_t i) const {
-  auto w = delays_.model();
-  if (!w) return std::nullopt;
+std::optional<TicSyncPlus::Thresholds> TicSyncPlus::thresholds() const {
+  const auto w = delays_.model();
+  const auto delta_lo = delays_.min_delay_lower_bound_s(opt_.detection_confidence);
+  if (!w || !delta_lo) return std::nullopt;
+  Thresholds th;
+  th.delays = *w;
+  th.gamma1 = std::tgamma(1.0 + 1.0 / w->shape);
+  th.quantile = std::pow(-std::log1p(-opt_.detection_confidence), 1.0 / w->shape);
+  th.delta_lo_s = *delta_lo;
+  return th;
+}
+
+std::optional<double> TicSyncPlus::slope_threshold(std::size_t i, const Thresholds& th) const {
+  const MaxSepWindow& m = bank_[i];
+  if (m.n < 2 || !m.solver.has_solution() || m.last_t <= m.first_t) return std::nullopt;
   // The network may have become slower than the long-run fit says: scale the fit up to
   // the mean delay seen in this window (mean - location = lambda Gamma(1 + 1/k), 7.54).
-  const MaxSepWindow& m = bank_.at(i);
-  const double local = (m.mean_delay_s() - w->location) / std::tgamma(1.0 + 1.0 / w->shape);
-  if (std::isfinite(local)) w->scale = std::max(w->scale, local);
-  return w;
+  double scale = th.delays.scale;
+  const double local = (m.mean_delay_s() - th.delays.location) / th.gamma1;
+  if (std::isfinite(local)) scale = std::max(scale, local);
+  const double period_s = m.span_s() / static_cast<double>(m.n - 1);
+  // The c-quantile of Eq. (7.52), as maxsep_skew_error_bound (the N - 1 form; the N
+  // form of Table 8.1 is less conservative and gave false alarms in small windows).
+  return psi(m.n, period_s, th.delays.shape) * scale * th.quantile;
+}
+
+double TicSyncPlus::offset_threshold(std::size_t i, std::int64_t t, double slope,
+                                     const Thresholds& th) const {
+  const MaxSepSolution& s = bank_[i].solver.solution();
+  const double sep_err_ns = std::max(0.0, s.separation() - 2e9 * th.delta_lo_s);
+  // Eq. (7.62) about the contact point: eps_sep / 2 + eps |t - t*|.
+  return 0.5 * sep_err_ns + slope * std::fabs(static_cast<double>(t - s.contact_time));
 }
 
 std::optional<double> TicSyncPlus::min_detectable_slope_error(std::size_t i) const {
-  const MaxSepWindow& m = bank_.at(i);
-  const auto w = window_delay_model(i);
-  if (!w || m.n < 2 || !m.solver.has_solution() || m.last_t <= m.first_t) return std::nullopt;
-  const double period_s = m.span_s() / static_cast<double>(m.n - 1);
-  // The c-quantile of Eq. (7.52) (the N - 1 form; the N form of Table 8.1 is less
-  // conservative and gave false alarms in the small windows).
-  return sync::maxsep_skew_error_bound(m.n, period_s, *w, opt_.detection_confidence);
+  const auto th = thresholds();
+  if (!th || i >= bank_.size()) return std::nullopt;
+  return slope_threshold(i, *th);
 }
 
 std::optional<double> TicSyncPlus::min_detectable_offset_error(std::size_t i,
                                                                std::int64_t t) const {
-  const auto slope = min_detectable_slope_error(i);
+  const auto th = thresholds();
+  if (!th || i >= bank_.size()) return std::nullopt;
+  const auto slope = slope_threshold(i, *th);
   if (!slope) return std::nullopt;
-  const auto delta_lo = delays_.min_delay_lower_bound_s(opt_.detection_confidence);
-  if (!delta_lo) return std::nullopt;
-  const MaxSepSolution& s = bank_[i].solver.solution();
-  const double sep_err_ns = std::max(0.0, s.separation() - 2e9 * *delta_lo);
-  // Eq. (7.62) about the contact point: eps_sep / 2 + eps |t - t*|.
-  return 0.5 * sep_err_ns + *slope * std::fabs(static_cast<double>(t - s.contact_time));
+  return offset_threshold(i, t, *slope, *th);
 }
 
 // Algorithms 5 (DETECT-UPSETS) and 6 (offset test).
@@ -106,22 +122,24 @@ SyncEvent TicSyncPlus::detect_upsets(std::int64_t now_t) {
     stats_.last_detector = 0;
     return SyncEvent::kReset;
   }
-  const auto slope0 = min_detectable_slope_error(0);
-  const auto offset0 = min_detectable_offset_error(0, now_t);
-  if (!slope0 || !offset0) return SyncEvent::kNone;
+  const auto th = thresholds();
+  if (!th) return SyncEvent::kNone;
+  const auto slope0 = slope_threshold(0, *th);
+  if (!slope0) return SyncEvent::kNone;
+  const double offset0 = offset_threshold(0, now_t, *slope0, *th);
   // Algorithm 5 (slopes) and Algorithm 6 (offsets now) for every window against E_0.
   // A reset moves both, and so does a frequency change in time; the test exceeded by
   // the larger factor names the upset.
   double worst = 1.0;
   SyncEvent event = SyncEvent::kNone;
   for (std::size_t i = 1; i < bank_.size(); ++i) {
-    const auto slope_i = min_detectable_slope_error(i);
-    const auto offset_i = min_detectable_offset_error(i, now_t);
-    if (!slope_i || !offset_i) continue;
+    const auto slope_i = slope_threshold(i, *th);
+    if (!slope_i) continue;
+    const double offset_i = offset_threshold(i, now_t, *slope_i, *th);
     const MaxSepSolution& si = bank_[i].solver.solution();
     const double slope_ratio = std::fabs(si.slope - s0.slope) / (*slope_i + *slope0);
     const double offset_ratio =
-        std::fabs(si.midline_at(now_t) - s0.midline_at(now_t)) / (*offset_i + *offset0);
+        std::fabs(si.midline_at(now_t) - s0.midline_at(now_t)) / (offset_i + offset0);
     if (slope_ratio > worst) {
       worst = slope_ratio;
       event = SyncEvent::kSkewChange;
@@ -152,10 +170,10 @@ void TicSyncPlus::restart_after_upset(SyncEvent cause) {
 
 std::optional<double> TicSyncPlus::skew_bound() const {
   const MaxSepWindow& e0 = bank_[0];
-  const auto w = window_delay_model(0);
+  const auto w = delays_.model();
   if (!w || e0.n < 2 || e0.last_t <= e0.first_t) return std::nullopt;
-  return maxsep_skew_error_bound(e0.n, e0.span_s() / static_cast<double>(e0.n - 1), *w,
-                                 opt_.bound_confidence);
+  return maxsep_skew_error_bound_two_sided(e0.n, e0.span_s() / static_cast<double>(e0.n - 1), *w,
+                                           opt_.bound_confidence);
 }
 
 ClockModel TicSyncPlus::prior_model() const {

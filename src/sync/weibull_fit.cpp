@@ -403,7 +403,7 @@ bool OnlineWeibullFitter::add(double x) {
     case Mode::kCumulative:
       stats_.add(x);
       minimum_ = std::min(minimum_, x);
-      if (stats_.count() >= options_.min_samples) refit();
+      if (stats_.count() >= options_.min_samples && due_for_refit()) refit();
       break;
     case Mode::kSlidingWindow: {
       const std::size_t w = options_.window;
@@ -422,7 +422,7 @@ bool OnlineWeibullFitter::add(double x) {
       stats_.add(x);
       window_min_.push(x);
       minimum_ = window_min_.min();
-      if (stats_.count() >= options_.min_samples) refit();
+      if (stats_.count() >= options_.min_samples && due_for_refit()) refit();
       break;
     }
     case Mode::kPeriodic:
@@ -443,6 +443,11 @@ bool OnlineWeibullFitter::add(double x) {
       break;
   }
   return true;
+}
+
+bool OnlineWeibullFitter::due_for_refit() const {
+  // Every sample until the first fit, then every refit_every samples.
+  return !have_params_ || options_.refit_every <= 1 || accepted_ % options_.refit_every == 0;
 }
 
 void OnlineWeibullFitter::refit() {

@@ -87,7 +87,16 @@ class TicSyncPlus final : public ClockEstimator {
  private:
   void reset_bank();
   void update_bank(const ReferenceFrame::Points& p, double half_rtt_s);  // Algorithm 4
-  std::optional<WeibullParams> window_delay_model(std::size_t i) const;
+  // What the upset tests need, computed once per update.
+  struct Thresholds {
+    WeibullParams delays;  // long-run delay fit
+    double gamma1 = 1;     // Gamma(1 + 1/k)
+    double quantile = 1;   // (-ln(1 - c))^(1/k)
+    double delta_lo_s = 0; // lower confidence bound on the minimum delay
+  };
+  std::optional<Thresholds> thresholds() const;
+  std::optional<double> slope_threshold(std::size_t i, const Thresholds& th) const;
+  double offset_threshold(std::size_t i, std::int64_t t, double slope, const Thresholds& th) const;
   SyncEvent detect_upsets(std::int64_t now_t);  // Algorithms 5 and 6
   void restart_after_upset(SyncEvent cause);
   std::optional<double> skew_bound() const;  // E_0's slope bound at bound_confidence

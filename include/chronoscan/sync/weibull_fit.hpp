@@ -132,6 +132,8 @@ struct OnlineWeibullOptions {
   double gate_sigma = 5.0;       ///< reject x > mean + gate_sigma * stddev; 0 disables
   std::size_t gate_warmup = 20;  ///< accepted samples before gating starts
   std::size_t min_samples = 10;  ///< samples before a fit is reported
+  std::size_t refit_every = 1;   ///< cumulative and sliding modes: refit every this many
+                                 ///< accepted samples once a fit exists (1 = every sample)
   MmeOptions mme;                ///< estimator options (initial_shape seeds the first fit)
 
   /// Empty when valid. Requires window >= 2, 2 <= min_samples (<= window unless
@@ -182,6 +184,7 @@ class OnlineWeibullFitter {
 
  private:
   void refit();
+  bool due_for_refit() const;
 
   OnlineWeibullOptions options_;
   RunningStats stats_;         ///< statistics of the samples the next fit uses
