@@ -80,8 +80,9 @@ void BM_UpdateAt(benchmark::State& state, std::string name) {
       lower.push_back(p->lower);
     }
     for (auto _ : state) benchmark::DoNotOptimize(cs::solve_maxsep_lp(upper, lower));
-    state.counters["ns_per_exchange"] = benchmark::Counter(
-        static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    state.counters["ns_per_exchange"] =
+        benchmark::Counter(static_cast<double>(state.iterations()),
+                           benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
     return;
   }
   const std::size_t extra = 1000;

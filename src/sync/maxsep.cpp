@@ -154,58 +154,15 @@ void MaxSepSolver::search_from(std::int64_t t_start) {
 
 // ---------------------------------------------------------------------------------
 
-void ReferenceFrame::set(const Exchange& first) {
-  t_ref_ = first.server_recv.ns();
-  v_ref_ = first.lower_bound().count();
-  set_ = true;
-}
-
-namespace {
-bool relative(std::int64_t x, std::int64_t ref, std::int64_t* out) {
-  std::int64_t r = 0;
-  if (__builtin_sub_overflow(x, ref, &r)) return false;
-  if (r <= -kMaxHullCoordinate || r >= kMaxHullCoordinate) return false;
-  *out = r;
-  return true;
-}
-}  // namespace
-
-std::optional<std::int64_t> ReferenceFrame::relative_time(ServerTime s) const {
-  std::int64_t r = 0;
-  if (!relative(s.ns(), t_ref_, &r)) return std::nullopt;
-  return r;
-}
-
-std::optional<ReferenceFrame::Points> ReferenceFrame::points(const Exchange& e) const {
-  std::int64_t lb = 0, ub = 0;
-  if (__builtin_sub_overflow(e.client_send.ns(), e.server_recv.ns(), &lb)) return std::nullopt;
-  if (__builtin_sub_overflow(e.client_recv.ns(), e.server_send.ns(), &ub)) return std::nullopt;
-  Points p;
-  if (!relative(e.server_recv.ns(), t_ref_, &p.lower.t) || !relative(lb, v_ref_, &p.lower.v) ||
-      !relative(e.server_send.ns(), t_ref_, &p.upper.t) || !relative(ub, v_ref_, &p.upper.v)) {
-    return std::nullopt;
-  }
-  return p;
-}
-
-std::optional<ReferenceFrame::Points> ReferenceFrame::locate(const Exchange& e) {
-  if (set_) return points(e);
-  set(e);
-  auto p = points(e);
-  if (!p) clear();
-  return p;
-}
-
-ClockModel ReferenceFrame::model_from(const MaxSepSolution& sol) const {
+ClockModel midline_model(const ReferenceFrame& frame, const MaxSepSolution& sol) {
+  // tau at t* halfway between the lines; the integer part stays exact.
   const std::int64_t t = sol.contact_time;
   const std::int64_t base = sol.upper_contact.v + sol.lower_contact.v;  // < 2^62
-  ClockModel m;
-  m.anchor = ServerTime::from_ns(detail::saturating_add(t_ref_, t));
-  m.anchor_offset = Duration(detail::saturating_add(v_ref_, base / 2));
-  m.anchor_offset_frac =
+  const double frac =
       0.5 * static_cast<double>(base % 2) +
       0.5 * sol.slope * static_cast<double>((t - sol.upper_contact.t) + (t - sol.lower_contact.t));
-  m.skew = sol.slope;
+  ClockModel m = frame.model_at(t, static_cast<double>(base / 2), sol.slope);
+  m.anchor_offset_frac += frac;
   return m;
 }
 

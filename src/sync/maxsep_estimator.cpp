@@ -124,7 +124,7 @@ UpdateResult MaxSepEstimator::update(const Exchange& e) {
 
 std::optional<ClockModel> MaxSepEstimator::model() const {
   if (!window_.solver.has_solution()) return std::nullopt;
-  return frame_.model_from(window_.solver.solution());
+  return midline_model(frame_, window_.solver.solution());
 }
 
 ErrorBound MaxSepEstimator::error_bound() const {

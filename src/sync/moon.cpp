@@ -45,12 +45,7 @@ std::optional<ClockModel> MoonEstimator::model() const {
   if (!s) return std::nullopt;
   const HullPoint a = hull_[*s];
   const double slope = hull_.segment_slope(*s).value();
-  ClockModel m;
-  m.anchor = frame_.time_origin() + Duration(a.t);
-  m.anchor_offset = Duration(detail::saturating_add(frame_.offset_origin().count(), a.v));
-  m.anchor_offset_frac = 0;
-  m.skew = slope;
-  return m;
+  return frame_.model_at(a.t, static_cast<double>(a.v), slope);
 }
 
 }  // namespace chronoscan::sync

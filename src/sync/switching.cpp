@@ -50,7 +50,7 @@ UpdateResult SwitchingEstimator::update(const Exchange& e) {
 
 std::optional<ClockModel> SwitchingEstimator::model() const {
   if (!active_.solver.has_solution()) return std::nullopt;
-  return frame_.model_from(active_.solver.solution());
+  return midline_model(frame_, active_.solver.solution());
 }
 
 ErrorBound SwitchingEstimator::error_bound() const {

@@ -190,15 +190,8 @@ ClockModel TicSyncPlus::prior_model() const {
   for (const HullPoint& p : sv.lower_bounds().vertices()) {
     beta2 = std::max(beta2, static_cast<double>(p.v) - a * static_cast<double>(p.t - t_a));
   }
-  const double mid = 0.5 * (beta1 + beta2);  // tau at t_a, relative to the offset origin
-  const double whole = static_cast<double>(detail::saturating_round(std::floor(mid)));
-  ClockModel m;
-  m.anchor = frame_.time_origin() + Duration(t_a);
-  m.anchor_offset = Duration(
-      detail::saturating_add(frame_.offset_origin().count(), detail::saturating_round(whole)));
-  m.anchor_offset_frac = mid - whole;
-  m.skew = a;
-  return m;
+  // tau at t_a (relative to the offset origin) is midway between the two lines.
+  return frame_.model_at(t_a, 0.5 * (beta1 + beta2), a);
 }
 
 UpdateResult TicSyncPlus::update(const Exchange& e) {
@@ -268,7 +261,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
   if (prior_skew_) {
     last_model_ = prior_model();
   } else if (e0.solver.has_solution()) {
-    last_model_ = frame_.model_from(e0.solver.solution());
+    last_model_ = midline_model(frame_, e0.solver.solution());
     last_skew_bound_ = bound.value_or(std::numeric_limits<double>::infinity());
   } else {
     last_model_.reset();

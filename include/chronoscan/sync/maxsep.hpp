@@ -17,6 +17,7 @@
 
 #include "chronoscan/sync/clock_model.hpp"
 #include "chronoscan/sync/convex_hull.hpp"
+#include "chronoscan/sync/reference_frame.hpp"
 #include "chronoscan/sync/time.hpp"
 
 namespace chronoscan::sync {
@@ -93,36 +94,9 @@ class MaxSepSolver {
   MaxSepStats stats_;
 };
 
-/// Maps exchanges into a solver's relative integer coordinates: times relative to the
-/// reference server reading, offsets relative to the reference offset.
-class ReferenceFrame {
- public:
-  bool is_set() const { return set_; }
-  void set(const Exchange& first);
-  void clear() { set_ = false; }
-  ServerTime time_origin() const { return ServerTime::from_ns(t_ref_); }
-  Duration offset_origin() const { return Duration(v_ref_); }
-
-  struct Points {
-    HullPoint lower;  ///< (t1, Cc(t0) - Cs(t1)), Eq. (6.4)
-    HullPoint upper;  ///< (t2, Cc(t3) - Cs(t2)), Eq. (6.7)
-  };
-  /// The exchange's bound points, or nullopt if a coordinate would leave the hull range
-  /// (|x| >= 2^61 ns) or overflow.
-  std::optional<Points> points(const Exchange& e) const;
-  /// As points(), but the first exchange whose points fit becomes the reference.
-  std::optional<Points> locate(const Exchange& e);
-  /// A relative time (ns) for server reading s, if in range.
-  std::optional<std::int64_t> relative_time(ServerTime s) const;
-
-  /// The midline of `sol` as an absolute ClockModel anchored at the contact time.
-  ClockModel model_from(const MaxSepSolution& sol) const;
-
- private:
-  bool set_ = false;
-  std::int64_t t_ref_ = 0;
-  std::int64_t v_ref_ = 0;
-};
+/// The midline of `sol` (in `frame`'s coordinates) as a ClockModel anchored at the
+/// contact time.
+ClockModel midline_model(const ReferenceFrame& frame, const MaxSepSolution& sol);
 
 /// A MaxSep solver over a run of exchanges, with the bookkeeping the error model needs.
 struct MaxSepWindow {

@@ -89,10 +89,10 @@ class TicSyncPlus final : public ClockEstimator {
   void update_bank(const ReferenceFrame::Points& p, double half_rtt_s);  // Algorithm 4
   // What the upset tests need, computed once per update.
   struct Thresholds {
-    WeibullParams delays;  // long-run delay fit
-    double gamma1 = 1;     // Gamma(1 + 1/k)
-    double quantile = 1;   // (-ln(1 - c))^(1/k)
-    double delta_lo_s = 0; // lower confidence bound on the minimum delay
+    WeibullParams delays;   // long-run delay fit
+    double gamma1 = 1;      // Gamma(1 + 1/k)
+    double quantile = 1;    // (-ln(1 - c))^(1/k)
+    double delta_lo_s = 0;  // lower confidence bound on the minimum delay
   };
   std::optional<Thresholds> thresholds() const;
   std::optional<double> slope_threshold(std::size_t i, const Thresholds& th) const;
