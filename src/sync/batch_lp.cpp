@@ -9,46 +9,6 @@ namespace chronoscan::sync {
 
 namespace {
 
-// ---- exchange -> relative integer points (same rules in every baseline) -----------
-
-struct RelativeExchange {
-  std::int64_t t_lower = 0;  ///< server_recv - ref_t
-  std::int64_t v_lower = 0;  ///< lower bound - ref_v
-  std::int64_t t_upper = 0;  ///< server_send - ref_t
-  std::int64_t v_upper = 0;  ///< upper bound - ref_v
-};
-
-bool fits_int64(int128 x) {
-  return x >= std::numeric_limits<std::int64_t>::min() &&
-         x <= std::numeric_limits<std::int64_t>::max();
-}
-bool fits_coordinate(int128 x) { return x > -kMaxHullCoordinate && x < kMaxHullCoordinate; }
-
-/// The exchange's points relative to (ref_t, ref_v), computed without overflow. When
-/// `first`, the reference is taken from the exchange itself (server_recv, lower bound).
-UpdateStatus relative_exchange(const Exchange& e, bool first, std::int64_t* ref_t,
-                               std::int64_t* ref_v, RelativeExchange* out) {
-  const int128 t1 = e.server_recv.ns();
-  const int128 t2 = e.server_send.ns();
-  const int128 lower = static_cast<int128>(e.client_send.ns()) - t1;
-  const int128 upper = static_cast<int128>(e.client_recv.ns()) - t2;
-  if (!fits_int64(lower) || !fits_int64(upper)) return UpdateStatus::kOutOfRange;
-  const int128 rt = first ? t1 : static_cast<int128>(*ref_t);
-  const int128 rv = first ? lower : static_cast<int128>(*ref_v);
-  const int128 tl = t1 - rt, tu = t2 - rt, vl = lower - rv, vu = upper - rv;
-  if (!fits_coordinate(tl) || !fits_coordinate(tu) || !fits_coordinate(vl) ||
-      !fits_coordinate(vu)) {
-    return UpdateStatus::kOutOfRange;
-  }
-  if (first) {
-    *ref_t = static_cast<std::int64_t>(rt);
-    *ref_v = static_cast<std::int64_t>(rv);
-  }
-  *out = RelativeExchange{static_cast<std::int64_t>(tl), static_cast<std::int64_t>(vl),
-                          static_cast<std::int64_t>(tu), static_cast<std::int64_t>(vu)};
-  return UpdateStatus::kAccepted;
-}
-
 // ---- the dual of (6.24) by revised simplex ------------------------------------------
 //
 // Columns (the dual's variables), in this order:
@@ -344,22 +304,16 @@ LpSolution solve_maxsep_lp(const std::vector<HullPoint>& upper,
 
 UpdateResult BatchLpEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (have_reference_ && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
+  if (frame_.is_set() && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
     return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
   }
-  std::int64_t ref_t = ref_t_;
-  std::int64_t ref_v = ref_v_;
-  RelativeExchange r;
-  const UpdateStatus st = relative_exchange(e, !have_reference_, &ref_t, &ref_v, &r);
-  if (st != UpdateStatus::kAccepted) return {st, SyncEvent::kNone};
+  const auto pts = frame_.locate(e);
+  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
 
-  have_reference_ = true;
-  ref_t_ = ref_t;
-  ref_v_ = ref_v;
   last_recv_ = e.server_recv;
   last_send_ = e.server_send;
-  upper_.push_back(HullPoint{r.t_upper, r.v_upper});
-  lower_.push_back(HullPoint{r.t_lower, r.v_lower});
+  upper_.push_back(pts->upper);
+  lower_.push_back(pts->lower);
 
   const ExactSolution s = solve_exact(upper_, lower_);
   solution_ = to_solution(s);
@@ -376,8 +330,7 @@ void BatchLpEstimator::reset() {
   solution_ = LpSolution{};
   p0_ = p1_ = p2_ = 0;
   den_ = 1;
-  have_reference_ = false;
-  ref_t_ = ref_v_ = 0;
+  frame_.clear();
   last_recv_ = ServerTime{};
   last_send_ = ServerTime{};
 }
@@ -395,21 +348,21 @@ std::optional<ClockModel> BatchLpEstimator::model() const {
     q -= 1;
     rem += den;
   }
-  ClockModel m;
-  m.anchor = ServerTime::from_ns(ref_t_ + ta);
-  const int128 whole = static_cast<int128>(ref_v_) + q;
+  // model_at gives the anchor and skew; the offset is set here, exactly (as a double,
+  // q would round).
+  ClockModel m = frame_.model_at(ta, 0.0, solution_.slope);
+  const int128 whole = static_cast<int128>(frame_.offset_origin().count()) + q;
   const int128 lo = std::numeric_limits<std::int64_t>::min();
   const int128 hi = std::numeric_limits<std::int64_t>::max();
   m.anchor_offset = Duration(static_cast<std::int64_t>(std::clamp(whole, lo, hi)));
   m.anchor_offset_frac =
       static_cast<double>(static_cast<long double>(rem) / static_cast<long double>(den));
-  m.skew = solution_.slope;
   return m;
 }
 
 std::optional<std::pair<ServerTime, Duration>> BatchLpEstimator::reference() const {
-  if (!have_reference_) return std::nullopt;
-  return std::make_pair(ServerTime::from_ns(ref_t_), Duration(ref_v_));
+  if (!frame_.is_set()) return std::nullopt;
+  return std::make_pair(frame_.time_origin(), frame_.offset_origin());
 }
 
 }  // namespace chronoscan::sync

@@ -2,70 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
-
-#include "chronoscan/sync/convex_hull.hpp"
 
 namespace chronoscan::sync {
 
 namespace {
-
-// ---- exchange -> relative integer points (same rules in every baseline) -----------
-
-struct RelativeExchange {
-  std::int64_t t_lower = 0;  ///< server_recv - ref_t
-  std::int64_t v_lower = 0;  ///< lower bound - ref_v
-  std::int64_t t_upper = 0;  ///< server_send - ref_t
-  std::int64_t v_upper = 0;  ///< upper bound - ref_v
-};
-
-bool fits_int64(int128 x) {
-  return x >= std::numeric_limits<std::int64_t>::min() &&
-         x <= std::numeric_limits<std::int64_t>::max();
-}
-bool fits_coordinate(int128 x) { return x > -kMaxHullCoordinate && x < kMaxHullCoordinate; }
-
-/// The exchange's points relative to (ref_t, ref_v), computed without overflow. When
-/// `first`, the reference is taken from the exchange itself (server_recv, lower bound).
-UpdateStatus relative_exchange(const Exchange& e, bool first, std::int64_t* ref_t,
-                               std::int64_t* ref_v, RelativeExchange* out) {
-  const int128 t1 = e.server_recv.ns();
-  const int128 t2 = e.server_send.ns();
-  const int128 lower = static_cast<int128>(e.client_send.ns()) - t1;
-  const int128 upper = static_cast<int128>(e.client_recv.ns()) - t2;
-  if (!fits_int64(lower) || !fits_int64(upper)) return UpdateStatus::kOutOfRange;
-  const int128 rt = first ? t1 : static_cast<int128>(*ref_t);
-  const int128 rv = first ? lower : static_cast<int128>(*ref_v);
-  const int128 tl = t1 - rt, tu = t2 - rt, vl = lower - rv, vu = upper - rv;
-  if (!fits_coordinate(tl) || !fits_coordinate(tu) || !fits_coordinate(vl) ||
-      !fits_coordinate(vu)) {
-    return UpdateStatus::kOutOfRange;
-  }
-  if (first) {
-    *ref_t = static_cast<std::int64_t>(rt);
-    *ref_v = static_cast<std::int64_t>(rv);
-  }
-  *out = RelativeExchange{static_cast<std::int64_t>(tl), static_cast<std::int64_t>(vl),
-                          static_cast<std::int64_t>(tu), static_cast<std::int64_t>(vu)};
-  return UpdateStatus::kAccepted;
-}
-
-/// A model from a line given relative to the reference: tau(ref_t + anchor_rel) =
-/// ref_v + offset_rel_ns.
-ClockModel make_model(std::int64_t ref_t, std::int64_t ref_v, std::int64_t anchor_rel,
-                      double offset_rel_ns, double skew) {
-  constexpr double kLimit = 4.0e18;  // keeps the integer conversion defined
-  const double clamped =
-      std::isfinite(offset_rel_ns) ? std::clamp(offset_rel_ns, -kLimit, kLimit) : 0.0;
-  const double whole = std::floor(clamped);
-  ClockModel m;
-  m.anchor = ServerTime::from_ns(ref_t + anchor_rel);
-  m.anchor_offset = Duration(ref_v + static_cast<std::int64_t>(whole));
-  m.anchor_offset_frac = clamped - whole;
-  m.skew = skew;
-  return m;
-}
 
 /// floor(x / 2) for any sign.
 constexpr std::int64_t floor_half(std::int64_t x) {
@@ -104,24 +45,19 @@ KalmanEstimator::KalmanEstimator(KalmanOptions options) : options_(options) {
 
 UpdateResult KalmanEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (initialised_ && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
+  const bool first = !frame_.is_set();
+  if (!first && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
     return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
   }
-  std::int64_t ref_t = ref_t_;
-  std::int64_t ref_v = ref_v_;
-  RelativeExchange r;
-  const UpdateStatus st = relative_exchange(e, !initialised_, &ref_t, &ref_v, &r);
-  if (st != UpdateStatus::kAccepted) return {st, SyncEvent::kNone};
+  const auto pts = frame_.locate(e);  // the first exchange that fits becomes the reference
+  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
 
   last_recv_ = e.server_recv;
   last_send_ = e.server_send;
-  const std::int64_t t2 = r.t_lower + r.t_upper;  // twice the midpoint time
-  const double z = static_cast<double>(r.v_lower + r.v_upper) * kHalfNsInSeconds;
+  const std::int64_t t2 = pts->lower.t + pts->upper.t;  // twice the midpoint time
+  const double z = static_cast<double>(pts->lower.v + pts->upper.v) * kHalfNsInSeconds;
 
-  if (!initialised_) {
-    initialised_ = true;
-    ref_t_ = ref_t;
-    ref_v_ = ref_v;
+  if (first) {
     state_t2_ = t2;
     x0_ = z;
     x1_ = 0;
@@ -167,39 +103,38 @@ UpdateResult KalmanEstimator::update(const Exchange& e) {
 }
 
 void KalmanEstimator::reset() {
-  initialised_ = false;
+  frame_.clear();
   state_t2_ = 0;
   x0_ = x1_ = 0;
   p00_ = p01_ = p11_ = 0;
   used_ = 0;
   outliers_ = 0;
-  ref_t_ = ref_v_ = 0;
   last_recv_ = ServerTime{};
   last_send_ = ServerTime{};
 }
 
 std::optional<ClockModel> KalmanEstimator::model() const {
-  if (!initialised_) return std::nullopt;
+  if (!frame_.is_set()) return std::nullopt;
   const std::int64_t anchor_rel = floor_half(state_t2_);
   // The state time is anchor_rel or anchor_rel + 1/2 ns: move the offset back to anchor.
   const double back_ns = 0.5 * static_cast<double>(state_t2_ - 2 * anchor_rel);
-  return make_model(ref_t_, ref_v_, anchor_rel, x0_ * 1e9 - x1_ * back_ns, x1_);
+  return frame_.model_at(anchor_rel, x0_ * 1e9 - x1_ * back_ns, x1_);
 }
 
 ErrorBound KalmanEstimator::error_bound() const {
-  if (!initialised_) return {};
+  if (!frame_.is_set()) return {};
   ErrorBound eb;
   eb.available = true;
   eb.confidence = 0.95;
   eb.offset_ns = kZ95 * std::sqrt(p00_) * 1e9;
   eb.slope = kZ95 * std::sqrt(p11_);
-  eb.from = eb.to = ServerTime::from_ns(ref_t_ + floor_half(state_t2_));
+  eb.from = eb.to = frame_.time_origin() + Duration(floor_half(state_t2_));
   return eb;
 }
 
 std::optional<KalmanEstimator::State> KalmanEstimator::state() const {
-  if (!initialised_) return std::nullopt;
-  return State{ServerTime::from_ns(ref_t_ + floor_half(state_t2_)), x0_, x1_, p00_, p01_, p11_};
+  if (!frame_.is_set()) return std::nullopt;
+  return State{frame_.time_origin() + Duration(floor_half(state_t2_)), x0_, x1_, p00_, p01_, p11_};
 }
 
 }  // namespace chronoscan::sync

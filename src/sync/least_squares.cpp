@@ -5,69 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "chronoscan/sync/convex_hull.hpp"
-
 namespace chronoscan::sync {
-
-namespace {
-
-// ---- exchange -> relative integer points (same rules in every baseline) -----------
-
-struct RelativeExchange {
-  std::int64_t t_lower = 0;  ///< server_recv - ref_t
-  std::int64_t v_lower = 0;  ///< lower bound - ref_v
-  std::int64_t t_upper = 0;  ///< server_send - ref_t
-  std::int64_t v_upper = 0;  ///< upper bound - ref_v
-};
-
-bool fits_int64(int128 x) {
-  return x >= std::numeric_limits<std::int64_t>::min() &&
-         x <= std::numeric_limits<std::int64_t>::max();
-}
-bool fits_coordinate(int128 x) { return x > -kMaxHullCoordinate && x < kMaxHullCoordinate; }
-
-/// The exchange's points relative to (ref_t, ref_v), computed without overflow. When
-/// `first`, the reference is taken from the exchange itself (server_recv, lower bound).
-UpdateStatus relative_exchange(const Exchange& e, bool first, std::int64_t* ref_t,
-                               std::int64_t* ref_v, RelativeExchange* out) {
-  const int128 t1 = e.server_recv.ns();
-  const int128 t2 = e.server_send.ns();
-  const int128 lower = static_cast<int128>(e.client_send.ns()) - t1;
-  const int128 upper = static_cast<int128>(e.client_recv.ns()) - t2;
-  if (!fits_int64(lower) || !fits_int64(upper)) return UpdateStatus::kOutOfRange;
-  const int128 rt = first ? t1 : static_cast<int128>(*ref_t);
-  const int128 rv = first ? lower : static_cast<int128>(*ref_v);
-  const int128 tl = t1 - rt, tu = t2 - rt, vl = lower - rv, vu = upper - rv;
-  if (!fits_coordinate(tl) || !fits_coordinate(tu) || !fits_coordinate(vl) ||
-      !fits_coordinate(vu)) {
-    return UpdateStatus::kOutOfRange;
-  }
-  if (first) {
-    *ref_t = static_cast<std::int64_t>(rt);
-    *ref_v = static_cast<std::int64_t>(rv);
-  }
-  *out = RelativeExchange{static_cast<std::int64_t>(tl), static_cast<std::int64_t>(vl),
-                          static_cast<std::int64_t>(tu), static_cast<std::int64_t>(vu)};
-  return UpdateStatus::kAccepted;
-}
-
-/// A model from a line given relative to the reference: tau(ref_t + anchor_rel) =
-/// ref_v + offset_rel_ns.
-ClockModel make_model(std::int64_t ref_t, std::int64_t ref_v, std::int64_t anchor_rel,
-                      double offset_rel_ns, double skew) {
-  constexpr double kLimit = 4.0e18;  // keeps the integer conversion defined
-  const double clamped =
-      std::isfinite(offset_rel_ns) ? std::clamp(offset_rel_ns, -kLimit, kLimit) : 0.0;
-  const double whole = std::floor(clamped);
-  ClockModel m;
-  m.anchor = ServerTime::from_ns(ref_t + anchor_rel);
-  m.anchor_offset = Duration(ref_v + static_cast<std::int64_t>(whole));
-  m.anchor_offset_frac = clamped - whole;
-  m.skew = skew;
-  return m;
-}
-
-}  // namespace
 
 std::string LeastSquaresOptions::validate() const {
   if (window == 1) return "LeastSquaresOptions.window must be 0 (all exchanges) or at least 2";
@@ -158,22 +96,16 @@ void LeastSquaresEstimator::recompute() {
 
 UpdateResult LeastSquaresEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (have_reference_ && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
+  if (frame_.is_set() && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
     return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
   }
-  std::int64_t ref_t = ref_t_;
-  std::int64_t ref_v = ref_v_;
-  RelativeExchange r;
-  const UpdateStatus st = relative_exchange(e, !have_reference_, &ref_t, &ref_v, &r);
-  if (st != UpdateStatus::kAccepted) return {st, SyncEvent::kNone};
+  const auto pts = frame_.locate(e);
+  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
 
-  have_reference_ = true;
-  ref_t_ = ref_t;
-  ref_v_ = ref_v;
   last_recv_ = e.server_recv;
   last_send_ = e.server_send;
 
-  const Sample s{r.t_lower + r.t_upper, r.v_lower + r.v_upper};
+  const Sample s{pts->lower.t + pts->upper.t, pts->lower.v + pts->upper.v};
   const std::size_t w = options_.window;
   if (w != 0 && n_ == w) {
     const Sample old = ring_[ring_head_];
@@ -198,8 +130,7 @@ void LeastSquaresEstimator::reset() {
   n_ = 0;
   mean_x_ = mean_y_ = sxx_ = syy_ = sxy_ = 0;
   first_t2_ = last_t2_ = 0;
-  have_reference_ = false;
-  ref_t_ = ref_v_ = 0;
+  frame_.clear();
   last_recv_ = ServerTime{};
   last_send_ = ServerTime{};
 }
@@ -209,7 +140,7 @@ std::optional<ClockModel> LeastSquaresEstimator::model() const {
   const double slope = slope_defined() ? sxy_ / sxx_ : 0.0;
   const std::int64_t anchor_rel = std::llround(mean_x_);
   const double offset = mean_y_ + slope * (static_cast<double>(anchor_rel) - mean_x_);
-  return make_model(ref_t_, ref_v_, anchor_rel, offset, slope);
+  return frame_.model_at(anchor_rel, offset, slope);
 }
 
 std::optional<double> LeastSquaresEstimator::residual_std_ns() const {
@@ -229,8 +160,8 @@ ErrorBound LeastSquaresEstimator::error_bound() const {
   eb.offset_ns = q * *s * std::sqrt(1.0 + 1.0 / n);
   eb.slope = q * *s / std::sqrt(sxx_);
   // Midpoint times are whole or half nanoseconds: round outwards.
-  eb.from = ServerTime::from_ns(ref_t_ + (first_t2_ >= 0 ? first_t2_ / 2 : (first_t2_ - 1) / 2));
-  eb.to = ServerTime::from_ns(ref_t_ + (last_t2_ >= 0 ? (last_t2_ + 1) / 2 : last_t2_ / 2));
+  eb.from = frame_.time_origin() + Duration(first_t2_ >= 0 ? first_t2_ / 2 : (first_t2_ - 1) / 2);
+  eb.to = frame_.time_origin() + Duration(last_t2_ >= 0 ? (last_t2_ + 1) / 2 : last_t2_ / 2);
   return eb;
 }
 

@@ -15,6 +15,7 @@ void MaxSepSolver::clear() {
 }
 
 HullPush MaxSepSolver::add_upper(HullPoint p) {
+  if (!d_.empty() && p.t < d_.back().t) return insert_late(d_, p);
   const HullPush r = d_.push(p);
   if (r != HullPush::kAdded) return r;
   if (!has_solution_) {
@@ -28,12 +29,26 @@ HullPush MaxSepSolver::add_upper(HullPoint p) {
 }
 
 HullPush MaxSepSolver::add_lower(HullPoint p) {
+  if (!q_.empty() && p.t < q_.back().t) return insert_late(q_, p);
   const HullPush r = q_.push(p);
   if (r != HullPush::kAdded) return r;
   if (!has_solution_) {
     resolve();
   } else if (solution_.flat || side_of_line(solution_.lower_contact, solution_.slope_lo, p) >= 0) {
     search_from(solution_.contact_time);
+  }
+  return r;
+}
+
+template <class Hull>
+HullPush MaxSepSolver::insert_late(Hull& hull, HullPoint p) {
+  // A late (reordered) measurement can change the hull anywhere, and the closest point
+  // may move either way: search again from the left. O(h); late points are rare.
+  const HullPush r = hull.insert(p);
+  if (r == HullPush::kAdded) {
+    ++stats_.late_points;
+    has_solution_ = false;
+    resolve();
   }
   return r;
 }
@@ -168,21 +183,17 @@ ClockModel midline_model(const ReferenceFrame& frame, const MaxSepSolution& sol)
 
 // ---------------------------------------------------------------------------------
 
-bool MaxSepWindow::in_order(const ReferenceFrame::Points& p) const {
-  const auto& d = solver.upper_bounds();
-  const auto& q = solver.lower_bounds();
-  return (q.empty() || p.lower.t >= q.back().t) && (d.empty() || p.upper.t >= d.back().t);
-}
-
 void MaxSepWindow::add(const ReferenceFrame::Points& p, double half_rtt_s) {
   solver.add_lower(p.lower);
   solver.add_upper(p.upper);
   if (n == 0) {
     first_t = p.lower.t;
+    last_t = p.upper.t;
     delay_sum_s = 0;
   }
+  first_t = std::min(first_t, p.lower.t);
+  last_t = std::max(last_t, p.upper.t);
   delay_sum_s += half_rtt_s;
-  last_t = p.upper.t;
   ++n;
 }
 

@@ -116,7 +116,6 @@ UpdateResult MaxSepEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
   const auto pts = frame_.locate(e);
   if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
-  if (!window_.in_order(*pts)) return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
   window_.add(*pts);
   const bool kept = delays_.add(e);
   return {UpdateStatus::kAccepted, kept ? SyncEvent::kNone : SyncEvent::kOutlier};

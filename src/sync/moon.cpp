@@ -16,12 +16,11 @@ UpdateResult MoonEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
   const auto pts = frame_.locate(e);
   if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
-  if (!hull_.empty() && pts->upper.t < hull_.back().t) {
-    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
-  }
-  hull_.push(pts->upper);
+  const bool late = !hull_.empty() && pts->upper.t < hull_.back().t;
+  hull_.insert(pts->upper);
   ++n_;
   sum_t_ += pts->upper.t;
+  if (late) seg_ = 0;  // the hull may have changed anywhere: find the segment afresh
   // t_mid only moves right and the hull only changes at its end: clamp the hint to the
   // surviving vertices and walk it right (O(1) amortised).
   if (hull_.size() >= 2) {

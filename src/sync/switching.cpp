@@ -34,9 +34,6 @@ UpdateResult SwitchingEstimator::update(const Exchange& e) {
   if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
   const auto pts = frame_.locate(e);
   if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
-  if (!active_.in_order(*pts) || !pending_.in_order(*pts)) {
-    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
-  }
   active_.add(*pts);
   pending_.add(*pts);
   if (pending_.solver.has_solution() && pending_.span_s() > opt_.switch_period_s) {

@@ -17,7 +17,7 @@ std::string TicSyncPlusOptions::validate() const {
   }
   if (!(bound_confidence > 0 && bound_confidence < 1)) return "bound_confidence must lie in (0, 1)";
   if (!(synchronised_bound_ns > 0)) return "synchronised_bound_ns must be > 0";
-  if (out_of_order_limit < 1) return "out_of_order_limit must be >= 1";
+  if (out_of_range_limit < 1) return "out_of_range_limit must be >= 1";
   if (delay_model) {
     if (auto m = delay_model->validate(); !m.empty()) return "delay_model: " + m;
   }
@@ -40,7 +40,7 @@ void TicSyncPlus::reset() {
   frame_.clear();
   delays_.reset();
   stats_ = {};
-  consecutive_out_of_order_ = 0;
+  consecutive_out_of_range_ = 0;
   since_upset_ = 0;
   had_upset_ = false;
   prior_skew_.reset();
@@ -200,20 +200,16 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
     return {UpdateStatus::kInvalid, SyncEvent::kNone};
   }
   auto pts = frame_.locate(e);
-  UpdateStatus problem = UpdateStatus::kAccepted;
-  if (!pts) {
-    problem = UpdateStatus::kOutOfRange;
-  } else if (!bank_[0].in_order(*pts)) {
-    problem = UpdateStatus::kOutOfOrder;
-  }
   SyncEvent event = SyncEvent::kNone;
-  if (problem != UpdateStatus::kAccepted) {
-    if (++consecutive_out_of_order_ < opt_.out_of_order_limit) {
+  if (!pts) {
+    // Readings more than 73 years from the reference: if that persists, the server
+    // clock leapt; start again from here. (Steps of any realistic size, forwards or
+    // back, make the hulls intersect instead: late points are inserted where they
+    // belong.)
+    if (++consecutive_out_of_range_ < opt_.out_of_range_limit) {
       ++stats_.rejected;
-      return {problem, SyncEvent::kNone};
+      return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
     }
-    // The server clock went back (or leapt) for good: start again from here. The old
-    // slope still describes the oscillators.
     ReferenceFrame fresh;
     fresh.set(e);
     const auto fresh_pts = fresh.points(e);
@@ -228,7 +224,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
     ++stats_.resets;
     stats_.last_detector = -1;
   }
-  consecutive_out_of_order_ = 0;
+  consecutive_out_of_range_ = 0;
   ++stats_.exchanges;
 
   const bool kept = delays_.add(e);

@@ -184,6 +184,24 @@ TEST(IncrementalHull, InvariantsOnRandomPoints) {
   }
 }
 
+// insert() in any order builds the same hull as push() in time order.
+TEST(IncrementalHull, InsertInAnyOrderEqualsSortedPush) {
+  for (std::uint64_t seed = 1; seed <= 500; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_int_distribution<std::int64_t> t(0, 60), v(-30, 30);
+    std::vector<HullPoint> pts(1 + seed % 40);
+    for (auto& p : pts) p = {t(rng), v(rng)};
+    cs::LowerHull lo_any, lo_sorted;
+    cs::UpperHull up_any, up_sorted;
+    for (const auto& p : pts) lo_any.insert(p), up_any.insert(p);
+    auto sorted = pts;
+    std::stable_sort(sorted.begin(), sorted.end(), [](auto a, auto b) { return a.t < b.t; });
+    for (const auto& p : sorted) lo_sorted.push(p), up_sorted.push(p);
+    ASSERT_EQ(lo_any.vertices(), lo_sorted.vertices()) << "seed " << seed;
+    ASSERT_EQ(up_any.vertices(), up_sorted.vertices()) << "seed " << seed;
+  }
+}
+
 TEST(IncrementalHull, RejectsOutOfOrderAndDominatedPoints) {
   cs::LowerHull h;
   EXPECT_EQ(h.push({10, 5}), cs::HullPush::kAdded);
@@ -257,6 +275,46 @@ TEST(MaxSepSolver, EqualsBruteForceLpOnEveryPrefix) {
   EXPECT_GT(flats, 50);
   EXPECT_GT(intersecting, 50);
   EXPECT_GT(checked, 20000);
+}
+
+// Late points (reordered exchanges) are inserted and the solution stays the LP optimum.
+TEST(MaxSepSolver, EqualsBruteForceLpWithReorderedExchanges) {
+  int late = 0;
+  for (std::uint64_t seed = 1; seed <= 1000; ++seed) {
+    std::mt19937_64 rng(seed);
+    Trace tr = random_trace(rng, 2 + static_cast<int>(seed % 20));
+    std::vector<std::size_t> order(tr.lower.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::uniform_int_distribution<int> coin(0, 3);
+    for (std::size_t k = 0; k + 1 < order.size(); ++k) {
+      if (coin(rng) == 0)
+        std::swap(order[k],
+                  order[k + 1 + (coin(rng) % std::min<std::size_t>(3, order.size() - k - 1))]);
+    }
+    cs::MaxSepSolver solver;
+    std::vector<HullPoint> d, q;
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      solver.add_lower(tr.lower[order[k]]);
+      q.push_back(tr.lower[order[k]]);
+      solver.add_upper(tr.upper[order[k]]);
+      d.push_back(tr.upper[order[k]]);
+      const Oracle o = brute_force(d, q);
+      ASSERT_EQ(solver.has_solution(), o.bounded) << describe(seed, static_cast<int>(k + 1));
+      if (!o.bounded) continue;
+      const auto& s = solver.solution();
+      ASSERT_TRUE(equal({s.separation_num, s.separation_den}, o.best))
+          << describe(seed, static_cast<int>(k + 1));
+      for (const cs::Slope sl : {s.slope_lo, s.slope_hi}) {
+        if (!sl.finite()) continue;
+        ASSERT_TRUE(line_below_all(s.upper_contact, sl, d))
+            << describe(seed, static_cast<int>(k + 1));
+        ASSERT_TRUE(line_above_all(s.lower_contact, sl, q))
+            << describe(seed, static_cast<int>(k + 1));
+      }
+    }
+    late += static_cast<int>(solver.stats().late_points);
+  }
+  EXPECT_GT(late, 1000);
 }
 
 // A flat spot exactly as sec. 8.0.1 describes: each line passes through one vertex only.

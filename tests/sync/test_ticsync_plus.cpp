@@ -158,23 +158,25 @@ TEST(TicSyncPlus, ConstantDriftIsTrackedPiecewise) {
 }
 
 TEST(TicSyncPlus, ServerClockGoingBackIsAReset) {
+  // The server clock is stepped back by 10 s: the next exchanges land 10 s in the past
+  // of the hulls with offsets 10 s higher, so the hulls intersect at once.
   auto o = lan(5, 60);
   const auto xs = cs::simulate_exchanges(o);
-  cs::TicSyncPlusOptions opt;
-  cs::TicSyncPlus t(opt);
-  std::size_t resets = 0, rejected = 0;
+  cs::TicSyncPlus t;
+  std::size_t resets = 0, rejected = 0, first_reset = 0;
   for (std::size_t i = 0; i < xs.size(); ++i) {
     cs::Exchange e = xs[i].exchange;
-    if (i >= 300) {  // the server is stepped back by 10 s at exchange 300
+    if (i >= 300) {
       e.server_recv -= cs::Duration(10'000'000'000);
       e.server_send -= cs::Duration(10'000'000'000);
     }
     const auto u = t.update(e);
     rejected += !u.accepted();
-    resets += u.event == cs::SyncEvent::kReset;
+    if (u.event == cs::SyncEvent::kReset && resets++ == 0) first_reset = i;
   }
-  EXPECT_EQ(rejected, opt.out_of_order_limit - 1);
+  EXPECT_EQ(rejected, 0u);
   EXPECT_EQ(resets, 1u);
+  EXPECT_EQ(first_reset, 300u);
   ASSERT_TRUE(t.model().has_value());
   // The new mapping follows the stepped server clock.
   const auto& last = xs.back();
@@ -182,6 +184,35 @@ TEST(TicSyncPlus, ServerClockGoingBackIsAReset) {
   const double err = static_cast<double>(
       (est - (last.true_server_at_client_recv - cs::Duration(10'000'000'000))).count());
   EXPECT_LT(std::fabs(err), 1e6);
+}
+
+TEST(TicSyncPlus, ReorderedAndLateExchangesAreUsed) {
+  // Exchanges delivered out of order (a late reply, reordering on the network) are
+  // inserted where they belong instead of being dropped or taken for a server reset.
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    auto xs = cs::simulate_exchanges(lan(seed, 120));
+    cs::Rng rng(seed);
+    for (std::size_t i = 0; i + 8 < xs.size(); ++i) {
+      if (rng.uniform() < 0.1)
+        std::swap(xs[i], xs[i + 1 + static_cast<std::size_t>(rng.uniform() * 7)]);
+    }
+    cs::TicSyncPlus t;
+    std::size_t rejected = 0, alarms = 0;
+    for (const auto& x : xs) {
+      const auto u = t.update(x.exchange);
+      rejected += !u.accepted();
+      alarms += u.event == cs::SyncEvent::kReset || u.event == cs::SyncEvent::kSkewChange ||
+                u.event == cs::SyncEvent::kSmallReset;
+    }
+    EXPECT_EQ(rejected, 0u) << ctx(seed);
+    EXPECT_EQ(alarms, 0u) << ctx(seed);
+    const auto& last = xs.back();
+    const auto s = t.to_server_time(last.exchange.client_recv);
+    ASSERT_TRUE(s.has_value());
+    EXPECT_LT(std::fabs(static_cast<double>((s->time - last.true_server_at_client_recv).count())),
+              100e3)
+        << ctx(seed);
+  }
 }
 
 TEST(TicSyncPlus, BankWindowsStayWithinTheirBounds) {
@@ -254,13 +285,13 @@ TEST(TicSyncPlus, BadExchangesLeaveTheEstimateUnchanged) {
   cs::Exchange bad = xs.back().exchange;
   std::swap(bad.client_send, bad.client_recv);  // not causal
   EXPECT_EQ(t.update(bad).status, cs::UpdateStatus::kInvalid);
-  cs::Exchange old = xs.front().exchange;  // back in time, once
-  EXPECT_EQ(t.update(old).status, cs::UpdateStatus::kOutOfOrder);
+  cs::Exchange old = xs.front().exchange;  // a duplicate from the past: harmless
+  EXPECT_TRUE(t.update(old).accepted());
   const auto after = t.model();
   ASSERT_TRUE(after.has_value());
   EXPECT_EQ(before->anchor, after->anchor);
   EXPECT_EQ(before->skew, after->skew);
-  EXPECT_EQ(t.stats().rejected, 2u);
+  EXPECT_EQ(t.stats().rejected, 1u);
 }
 
 TEST(TicSyncPlusOptions, ValidationNamesTheField) {

@@ -13,6 +13,7 @@
 #include "chronoscan/sync/clock_model.hpp"
 #include "chronoscan/sync/convex_hull.hpp"
 #include "chronoscan/sync/estimator.hpp"
+#include "chronoscan/sync/reference_frame.hpp"
 #include "chronoscan/sync/time.hpp"
 
 namespace chronoscan::sync {
@@ -87,9 +88,7 @@ class BatchLpEstimator final : public ClockEstimator {
   // beta_2 = -p2 / den.
   int128 p0_ = 0, p1_ = 0, p2_ = 0, den_ = 1;
 
-  bool have_reference_ = false;
-  std::int64_t ref_t_ = 0;
-  std::int64_t ref_v_ = 0;
+  ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange
   ServerTime last_recv_;
   ServerTime last_send_;
 };

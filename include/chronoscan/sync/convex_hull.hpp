@@ -89,9 +89,9 @@ enum class HullSide {
 
 /// Result of IncrementalHull::push.
 enum class HullPush {
-  kAdded,       ///< the point is now the last vertex
-  kDominated,   ///< same time as the last vertex and not tighter: ignored
-  kOutOfOrder,  ///< earlier than the last vertex: rejected, hull unchanged
+  kAdded,       ///< the point is now a vertex (the last one, for push)
+  kDominated,   ///< inside the hull (not tighter than it at its time): ignored
+  kOutOfOrder,  ///< push only: earlier than the last vertex, hull unchanged
 };
 
 /// Algorithm 2 (LOWER-CONVEX-HULL), run one point at a time: O(1) amortised per push,
@@ -135,6 +135,32 @@ class IncrementalHull {
     return HullPush::kAdded;
   }
 
+  /// Adds a point at any time: push() when it is the latest, otherwise an O(h) insertion
+  /// (late or reordered measurements). Returns kAdded if it became a vertex.
+  HullPush insert(HullPoint p) {
+    if (vertices_.empty() || p.t >= vertices_.back().t) return push(p);
+    std::size_t i = 0;
+    while (vertices_[i].t < p.t) ++i;  // first vertex at or after p.t (exists)
+    if (vertices_[i].t == p.t) {
+      if (!tighter(p.v, vertices_[i].v)) return HullPush::kDominated;
+      vertices_.erase(vertices_.begin() + static_cast<std::ptrdiff_t>(i));
+    } else if (i > 0) {
+      const int o = orientation(vertices_[i - 1], vertices_[i], p);
+      const bool outside = Side == HullSide::kLower ? o < 0 : o > 0;
+      if (!outside) return HullPush::kDominated;
+    }
+    vertices_.insert(vertices_.begin() + static_cast<std::ptrdiff_t>(i), p);
+    // Restore strict convexity on both sides of the new vertex.
+    while (i >= 2 && !convex(vertices_[i - 2], vertices_[i - 1], vertices_[i])) {
+      vertices_.erase(vertices_.begin() + static_cast<std::ptrdiff_t>(i - 1));
+      --i;
+    }
+    while (i + 2 < vertices_.size() && !convex(vertices_[i], vertices_[i + 1], vertices_[i + 2])) {
+      vertices_.erase(vertices_.begin() + static_cast<std::ptrdiff_t>(i + 1));
+    }
+    return HullPush::kAdded;
+  }
+
   void clear() { vertices_.clear(); }  // keeps capacity
   void reserve(std::size_t n) { vertices_.reserve(n); }
   std::size_t size() const { return vertices_.size(); }
@@ -154,6 +180,10 @@ class IncrementalHull {
   long double value_at(std::int64_t t, std::size_t* hint = nullptr) const;
 
  private:
+  static constexpr bool convex(HullPoint a, HullPoint b, HullPoint c) {
+    const int o = orientation(a, b, c);
+    return Side == HullSide::kLower ? o > 0 : o < 0;
+  }
   static constexpr bool tighter(std::int64_t v_new, std::int64_t v_old) {
     return Side == HullSide::kLower ? v_new < v_old : v_new > v_old;
   }

@@ -10,6 +10,7 @@
 
 #include "chronoscan/sync/clock_model.hpp"
 #include "chronoscan/sync/estimator.hpp"
+#include "chronoscan/sync/reference_frame.hpp"
 #include "chronoscan/sync/time.hpp"
 
 namespace chronoscan::sync {
@@ -80,16 +81,14 @@ class KalmanEstimator final : public ClockEstimator {
  private:
   KalmanOptions options_;
   std::int64_t cooldown_t2_ = 0;  ///< update_cooldown_secs in half nanoseconds, rounded up
-  bool initialised_ = false;
-  std::int64_t state_t2_ = 0;  ///< 2 * (state time - ref_t), ns
-  double x0_ = 0;              ///< offset - ref_v, s
-  double x1_ = 0;              ///< skew
+  std::int64_t state_t2_ = 0;     ///< 2 * (state time - ref_t), ns
+  double x0_ = 0;                 ///< offset - ref_v, s
+  double x1_ = 0;                 ///< skew
   double p00_ = 0, p01_ = 0, p11_ = 0;
   std::size_t used_ = 0;
   std::size_t outliers_ = 0;
 
-  std::int64_t ref_t_ = 0;  ///< server_recv of the first exchange, ns
-  std::int64_t ref_v_ = 0;  ///< lower bound of the first exchange, ns
+  ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange; set iff initialised
   ServerTime last_recv_;
   ServerTime last_send_;
 };

@@ -11,6 +11,7 @@
 
 #include "chronoscan/sync/clock_model.hpp"
 #include "chronoscan/sync/estimator.hpp"
+#include "chronoscan/sync/reference_frame.hpp"
 #include "chronoscan/sync/time.hpp"
 
 namespace chronoscan::sync {
@@ -79,17 +80,15 @@ class LeastSquaresEstimator final : public ClockEstimator {
   std::size_t removals_ = 0;   // since the last recompute
 
   std::size_t n_ = 0;
-  double mean_x_ = 0;  ///< mean midpoint time, ns relative to ref_t_
-  double mean_y_ = 0;  ///< mean midpoint offset, ns relative to ref_v_
+  double mean_x_ = 0;  ///< mean midpoint time, ns relative to frame_'s time origin
+  double mean_y_ = 0;  ///< mean midpoint offset, ns relative to frame_'s offset origin
   double sxx_ = 0;
   double syy_ = 0;
   double sxy_ = 0;
   std::int64_t first_t2_ = 0;  ///< earliest midpoint time in the fit (twice, relative)
   std::int64_t last_t2_ = 0;   ///< latest midpoint time in the fit (twice, relative)
 
-  bool have_reference_ = false;
-  std::int64_t ref_t_ = 0;  ///< server_recv of the first exchange, ns
-  std::int64_t ref_v_ = 0;  ///< lower bound of the first exchange, ns
+  ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange
   ServerTime last_recv_;
   ServerTime last_send_;
 };

@@ -57,10 +57,13 @@ struct MaxSepSolution {
 struct MaxSepStats {
   std::size_t searches = 0;     ///< FIND-CLOSEST-HULL-VERTICES calls
   std::size_t sweep_steps = 0;  ///< breakpoints visited by those calls
+  std::size_t late_points = 0;  ///< late points that changed a hull
 };
 
-/// Incremental MaxSep on relative integer coordinates. Points of each kind must come in
-/// non-decreasing time (per kind); the two kinds may interleave arbitrarily.
+/// Incremental MaxSep on relative integer coordinates. Points normally come in time order
+/// (per kind; the kinds interleave freely) and cost O(1) amortised; a late point (earlier
+/// than the hull's last vertex, e.g. a reordered packet) is inserted in O(h) and the
+/// closest point searched again from the left.
 class MaxSepSolver {
  public:
   explicit MaxSepSolver(std::size_t hull_capacity = 64);
@@ -83,6 +86,8 @@ class MaxSepSolver {
 
  private:
   void resolve();
+  template <class Hull>
+  HullPush insert_late(Hull& hull, HullPoint p);
   void search_from(std::int64_t t_start);
 
   LowerHull d_;
@@ -102,13 +107,11 @@ ClockModel midline_model(const ReferenceFrame& frame, const MaxSepSolution& sol)
 struct MaxSepWindow {
   MaxSepSolver solver;
   std::size_t n = 0;         ///< exchanges in the window
-  std::int64_t first_t = 0;  ///< relative server time of the first exchange (its t1)
-  std::int64_t last_t = 0;   ///< relative server time of the last exchange (its t2)
+  std::int64_t first_t = 0;  ///< earliest relative server time in the window (a t1)
+  std::int64_t last_t = 0;   ///< latest relative server time in the window (a t2)
   double delay_sum_s = 0;    ///< sum of the exchanges' half round trips, seconds
 
   explicit MaxSepWindow(std::size_t hull_capacity = 64) : solver(hull_capacity) {}
-  /// True if p's points do not go back in time on either hull.
-  bool in_order(const ReferenceFrame::Points& p) const;
   /// Adds an exchange's bound points and its half round trip (seconds).
   void add(const ReferenceFrame::Points& p, double half_rtt_s = 0);
   void clear();

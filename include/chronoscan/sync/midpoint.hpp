@@ -11,6 +11,7 @@
 
 #include "chronoscan/sync/clock_model.hpp"
 #include "chronoscan/sync/estimator.hpp"
+#include "chronoscan/sync/reference_frame.hpp"
 #include "chronoscan/sync/time.hpp"
 
 namespace chronoscan::sync {
@@ -52,7 +53,7 @@ class MinRttMidpointEstimator final : public ClockEstimator {
   std::optional<Duration> best_round_trip() const;
 
  private:
-  /// One exchange, relative to the reference reading (ref_t_, ref_v_).
+  /// One exchange, relative to the reference reading (ref_t, ref_v) of frame_.
   struct Entry {
     std::int64_t t_lower = 0;  ///< server_recv - ref_t, ns
     std::int64_t t_upper = 0;  ///< server_send - ref_t, ns
@@ -69,9 +70,7 @@ class MinRttMidpointEstimator final : public ClockEstimator {
   std::uint64_t next_seq_ = 0;
   std::size_t count_ = 0;
 
-  bool have_reference_ = false;
-  std::int64_t ref_t_ = 0;  ///< server_recv of the first exchange, ns
-  std::int64_t ref_v_ = 0;  ///< lower bound of the first exchange, ns
+  ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange
   ServerTime last_recv_;
   ServerTime last_send_;
 };

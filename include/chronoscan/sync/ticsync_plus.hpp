@@ -39,8 +39,8 @@ struct TicSyncPlusOptions {
   double synchronised_bound_ns = 1e6;        ///< status is synchronised below this bound, ns
   std::optional<WeibullParams> delay_model;  ///< known delay model instead of learning it
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
-  std::size_t out_of_order_limit = 3;  ///< consecutive exchanges going back in server time
-                                       ///< that are taken as a server clock reset
+  std::size_t out_of_range_limit = 3;  ///< consecutive exchanges too far (73 years) from
+                                       ///< the reference taken as a server clock leap
   std::size_t hull_capacity = 64;      ///< vertices reserved per hull
   std::string validate() const;
 };
@@ -48,7 +48,7 @@ struct TicSyncPlusOptions {
 /// Counters of what TICSync+ has seen.
 struct TicSyncPlusStats {
   std::size_t exchanges = 0;  ///< accepted
-  std::size_t rejected = 0;   ///< invalid, out of order or out of range
+  std::size_t rejected = 0;   ///< invalid or out of range
   std::size_t resets = 0;
   std::size_t skew_changes = 0;
   std::size_t small_resets = 0;
@@ -107,7 +107,7 @@ class TicSyncPlus final : public ClockEstimator {
   ReferenceFrame frame_;
   DelayStatistics delays_;
   TicSyncPlusStats stats_;
-  std::size_t consecutive_out_of_order_ = 0;
+  std::size_t consecutive_out_of_range_ = 0;
   std::size_t since_upset_ = 0;
   bool had_upset_ = false;
   // After an upset: the previous skew, served with E_0's data until E_0's own slope is
