@@ -4,7 +4,7 @@ find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 
 chronoscan_executable(chronoscan
-  SOURCES main.cpp cli_util.cpp sync_commands.cpp scenarios.cpp demo.cpp svg_plot.cpp
+  SOURCES main.cpp cli_util.cpp sync_commands.cpp demo.cpp svg_plot.cpp
   DEPS chronoscan::sync chronoscan::common CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
        Threads::Threads)
 target_compile_definitions(chronoscan PRIVATE CHRONOSCAN_VERSION="${PROJECT_VERSION}")

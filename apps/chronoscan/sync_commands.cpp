@@ -22,10 +22,10 @@
 #include "chronoscan/sync/estimators.hpp"
 #include "chronoscan/sync/evaluation.hpp"
 #include "chronoscan/sync/exchange_csv.hpp"
+#include "chronoscan/sync/scenarios.hpp"
 #include "chronoscan/sync/simulation.hpp"
 #include "chronoscan/sync/ticsync_plus.hpp"
 #include "cli_util.hpp"
-#include "scenarios.hpp"
 
 namespace chronoscan::cli {
 
@@ -206,16 +206,19 @@ void run_simulate(const SimulateArgs& a) {
   fmt::print("{:>8} {:>16} {:>14} {:>14} {:>14}\n", "time_s", "estimator", "skew_err_ppm",
              "predicted_ppm", "offset_err_us");
   for (double t : {1.0, 2.0, 5.0, 10.0, 30.0, 60.0, 120.0, 300.0}) {
-    const auto i = static_cast<std::size_t>(std::llround(t * a.rate));
-    if (i >= n) continue;
+    auto i = static_cast<std::size_t>(std::llround(t * a.rate));
+    if (i >= n) {
+      if (t > a.seconds + 1e-9) continue;
+      i = n - 1;  // "at 60 s" of a 60 s run is its last exchange
+    }
     for (std::size_t k = 0; k < names.size(); ++k) {
       const double c = static_cast<double>(total.count[k][i]);
       std::string pred = "-";
       if (names[k] == "maxsep" || names[k] == "moon") {
         const json& p = out["predicted"][names[k]]["skew_error_expected"][i];
-        if (p.is_number()) pred = fmt::format("{:.4f}", p.get<double>() * 1e6);
+        if (p.is_number()) pred = fmt::format("{:.4g}", p.get<double>() * 1e6);
       }
-      fmt::print("{:>8.1f} {:>16} {:>14.4f} {:>14} {:>14.2f}\n", t, names[k],
+      fmt::print("{:>8.1f} {:>16} {:>14.4g} {:>14} {:>14.4g}\n", t, names[k],
                  c > 0 ? total.skew[k][i] / c * 1e6 : NAN, pred,
                  c > 0 ? total.offset[k][i] / c * 1e6 : NAN);
     }
@@ -372,20 +375,96 @@ struct ScenariosArgs {
   std::uint64_t seed = 1;
   std::string estimators = "ticsync+,maxsep,switching,kalman,least-squares,midpoint";
   std::string json_path;
+  bool ablation = false;
+  double hours = 1;
 };
 
+// TICSync+'s threshold rules side by side: long quiet runs, the same with the network
+// slowing x4 halfway, and detection of 50 and -20 PPM frequency changes.
+void run_ablation(const ScenariosArgs& a) {
+  struct Variant {
+    const char* name;
+    bool table81;
+    double confidence;
+    bool scaling;
+  };
+  const Variant variants[] = {
+      {"table-8.1 (N) form, c=0.99", true, 0.99, false},
+      {"table-8.1 (N) form, c=0.9999", true, 0.9999, false},
+      {"eq-7.52 (N-1) form, c=0.99", false, 0.99, false},
+      {"eq-7.52, c=0.99, window delay scaling (default)", false, 0.99, true}};
+  const double seconds = a.hours * 3600;
+  fmt::print("{} seeds x {:.1f} h per row\n", a.seeds, a.hours);
+  fmt::print("{:<50} {:>10} {:>12} {:>14} {:>14} {:>7}\n", "thresholds", "false/quiet",
+             "false/load x4", "mean delay s", "worst delay s", "missed");
+  json out = json::array();
+  Progress progress("ablation", std::size(variants) * a.seeds);
+  std::size_t done = 0;
+  for (const auto& v : variants) {
+    cs::TicSyncPlusOptions opt;
+    opt.table81_thresholds = v.table81;
+    opt.detection_confidence = v.confidence;
+    opt.window_delay_scaling = v.scaling;
+    cs::TicSyncPlus t(opt);
+    std::size_t quiet = 0, loaded = 0, missed = 0;
+    std::vector<double> delays;
+    for (std::size_t k = 0; k < a.seeds; ++k) {
+      const std::uint64_t seed = a.seed + k;
+      const cs::EvaluationOptions eval{60, false};
+      quiet += cs::run_scenario(cs::lan_scenario(seed, seconds), t, eval).false_alarms;
+      auto load = cs::lan_scenario(seed, seconds);
+      load.link.load_changes.push_back({seconds / 2, 4.0});
+      loaded += cs::run_scenario(load, t, eval).false_alarms;
+      for (double dk : {50e-6, -20e-6}) {
+        auto sc = cs::lan_scenario(seed, 200);
+        sc.clock.skew_changes = {{100, dk}};
+        const auto r = cs::run_scenario(sc, t, eval);
+        if (r.upsets[0].detected_after_s) {
+          delays.push_back(*r.upsets[0].detected_after_s);
+        } else {
+          ++missed;
+        }
+      }
+      progress.update(++done);
+    }
+    double mean = 0, worst = 0;
+    for (double d : delays) mean += d, worst = std::max(worst, d);
+    if (!delays.empty()) mean /= static_cast<double>(delays.size());
+    fmt::print("{:<50} {:>10} {:>12} {:>14.1f} {:>14.1f} {:>7}\n", v.name, quiet, loaded, mean,
+               worst, missed);
+    out.push_back({{"thresholds", v.name},
+                   {"false_alarms_quiet", quiet},
+                   {"false_alarms_load_x4", loaded},
+                   {"skew_change_mean_delay_s", mean},
+                   {"skew_change_worst_delay_s", worst},
+                   {"missed", missed}});
+  }
+  progress.finish();
+  if (!a.json_path.empty()) {
+    common::write_file_atomically(
+        a.json_path,
+        json{{"ablation", out}, {"seeds", a.seeds}, {"hours", a.hours}}.dump(2) + "\n");
+    fmt::print("wrote {}\n", a.json_path);
+  }
+}
+
 void run_scenarios(const ScenariosArgs& a) {
+  if (a.ablation) {
+    if (a.seeds == 0 || !(a.hours > 0)) throw Error("--seeds and --hours must be > 0");
+    run_ablation(a);
+    return;
+  }
   const auto names = parse_estimators(a.estimators);
   if (a.seeds == 0) throw Error("--seeds must be at least 1");
   json out = json::array();
   fmt::print("{:<24} {:<14} {:>8} {:>10} {:>10} {:>10} {:>9}  {}\n", "scenario", "estimator",
              "false", "mean_us", "p95_us", "max_us", "coverage", "detection delays (s)");
-  const auto scenarios = standard_scenarios();
+  const auto scenarios = cs::standard_scenarios();
   Progress progress("scenarios", scenarios.size() * a.seeds * names.size());
   std::size_t done = 0;
   for (const auto& sc : scenarios) {
     for (const auto& name : names) {
-      auto est = make_scenario_estimator(name, sc);
+      auto est = cs::make_scenario_estimator(name, sc);
       std::vector<double> delays;
       std::size_t missed = 0, false_alarms = 0;
       double mean = 0, p95 = 0, max = 0, cov = 0;
@@ -530,7 +609,13 @@ void add_sync_commands(CLI::App& app) {
     c->add_option("--estimators", a->estimators, "comma list of: " + cs::estimator_name_list())
         ->capture_default_str();
     c->add_option("--json", a->json_path, "write the results as JSON");
-    c->footer("Example:\n  chronoscan sync scenarios --seeds 10 --json scenarios.json");
+    c->add_flag("--ablation", a->ablation,
+                "instead: TICSync+'s threshold rules side by side (false alarms, delays)");
+    c->add_option("--hours", a->hours, "with --ablation: length of the quiet runs, h")
+        ->capture_default_str();
+    c->footer(
+        "Examples:\n  chronoscan sync scenarios --seeds 10 --json scenarios.json\n"
+        "  chronoscan sync scenarios --ablation --seeds 10 --hours 1");
     c->callback([a] { run_scenarios(*a); });
   }
 }

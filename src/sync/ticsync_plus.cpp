@@ -83,8 +83,13 @@ std::optional<double> TicSyncPlus::slope_threshold(std::size_t i, const Threshol
   // the mean delay seen in this window (mean - location = lambda Gamma(1 + 1/k), 7.54).
   double scale = th.delays.scale;
   const double local = (m.mean_delay_s() - th.delays.location) / th.gamma1;
-  if (std::isfinite(local)) scale = std::max(scale, local);
+  if (opt_.window_delay_scaling && std::isfinite(local)) scale = std::max(scale, local);
   const double period_s = m.span_s() / static_cast<double>(m.n - 1);
+  if (opt_.table81_thresholds) {
+    WeibullParams w = th.delays;
+    w.scale = scale;
+    return sync::min_detectable_skew_error(m.n, period_s, w, opt_.detection_confidence);
+  }
   // The c-quantile of Eq. (7.52), as maxsep_skew_error_bound (the N - 1 form; the N
   // form of Table 8.1 is less conservative and gave false alarms in small windows).
   return psi(m.n, period_s, th.delays.shape) * scale * th.quantile;

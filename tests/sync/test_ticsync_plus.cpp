@@ -10,6 +10,7 @@
 
 #include "chronoscan/sync/estimators.hpp"
 #include "chronoscan/sync/evaluation.hpp"
+#include "chronoscan/sync/scenarios.hpp"
 #include "chronoscan/sync/ticsync_plus.hpp"
 
 namespace cs = chronoscan::sync;
@@ -30,32 +31,13 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 
-// The network: Weibull(k = 2.52, lambda = 350 us) excess on a 0.5 ms minimum,
-// 10 Hz, skew 100 PPM, offset 250 ms.
 cs::SimulationOptions lan(std::uint64_t seed, double seconds) {
-  cs::SimulationOptions o;
-  o.seed = seed;
-  o.duration_s = seconds;
-  o.rate_hz = 10;
-  o.clock.skew = 100e-6;
-  o.clock.initial_offset_s = 0.25;
-  return o;
+  return cs::lan_scenario(seed, seconds);
 }
-
-// The thesis's chapter-8 setting: 5 Hz, 5 ms minimum delay each way (so that 8 ms
-// resets are "small", < 2 delta), a bank of 4 estimators at 4, 8, 16, 32 s.
 cs::SimulationOptions thesis(std::uint64_t seed, double seconds) {
-  cs::SimulationOptions o = lan(seed, seconds);
-  o.rate_hz = 5;
-  o.link.up.min_delay_s = o.link.down.min_delay_s = 5e-3;
-  return o;
+  return cs::thesis_scenario(seed, seconds);
 }
-cs::TicSyncPlusOptions thesis_bank() {
-  cs::TicSyncPlusOptions t;
-  t.bank_size = 4;
-  t.min_window = 20;
-  return t;
-}
+cs::TicSyncPlusOptions thesis_bank() { return cs::thesis_bank(); }
 
 std::string ctx(std::uint64_t seed) { return "seed " + std::to_string(seed); }
 

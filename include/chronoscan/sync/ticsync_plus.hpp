@@ -39,6 +39,10 @@ struct TicSyncPlusOptions {
   double synchronised_bound_ns = 1e6;        ///< status is synchronised below this bound, ns
   std::optional<WeibullParams> delay_model;  ///< known delay model instead of learning it
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
+  bool window_delay_scaling = true;    ///< raise each window's thresholds to its own mean
+                                       ///< delay (off: the thesis's single delay model)
+  bool table81_thresholds = false;     ///< thresholds in Table 8.1's N form instead of the
+                                       ///< N - 1 form of Eq. (7.52) (for comparison only)
   std::size_t out_of_range_limit = 3;  ///< consecutive exchanges too far (73 years) from
                                        ///< the reference taken as a server clock leap
   std::size_t hull_capacity = 64;      ///< vertices reserved per hull
