@@ -136,8 +136,7 @@ void register_all() {
   for (const std::string name : {"maxsep", "moon", "ticsync+", "switching", "kalman",
                                  "least-squares", "midpoint", "batch-lp"}) {
     auto* b = benchmark::RegisterBenchmark(("BM_Update/" + name).c_str(), BM_Update, name);
-    b->Arg(1000)->Arg(10000);
-    if (name != "batch-lp") b->Arg(60000);  // batch-lp at 60k is ~2 min per pass: see BM_UpdateAt
+    b->Arg(1000)->Arg(10000)->Arg(60000);  // batch-lp at 60k: ~2 min for its one pass
     b->Unit(benchmark::kMillisecond);
     if (name == "batch-lp") b->Iterations(1);
     auto* at = benchmark::RegisterBenchmark(("BM_UpdateAt/" + name).c_str(), BM_UpdateAt, name);

@@ -162,11 +162,13 @@ SyncEvent TicSyncPlus::detect_upsets(std::int64_t now_t) {
 void TicSyncPlus::restart_after_upset(SyncEvent cause) {
   // Rapid re-initialisation (sec. 8.2.3): after a reset the oscillators still run at
   // the old rates, so keep the previous slope until the new E_0 has either converged
-  // past it or clearly disagrees with it. After a frequency change it is known wrong.
+  // past it or clearly disagrees with it. After a frequency change the old slope is known
+  // wrong: it only bridges the exchange before E_0 has a line of its own.
   prior_skew_.reset();
-  if (last_model_ && cause != SyncEvent::kSkewChange) {
+  if (last_model_) {
     prior_skew_ = last_model_->skew;
     prior_skew_bound_ = last_skew_bound_;
+    prior_until_solution_ = cause == SyncEvent::kSkewChange;
   }
   reset_bank();
   had_upset_ = true;
@@ -242,7 +244,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
     half_rtt_s = std::min(half_rtt_s, w->location + 20 * w->scale);
   update_bank(*pts, half_rtt_s);
   if (event == SyncEvent::kNone) {
-    event = detect_upsets(pts->upper.t);
+    event = detect_upsets(bank_[0].last_t);
     if (event != SyncEvent::kNone) {
       if (event == SyncEvent::kReset) ++stats_.resets;
       if (event == SyncEvent::kSkewChange) ++stats_.skew_changes;
@@ -255,9 +257,13 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
 
   const MaxSepWindow& e0 = bank_[0];
   const auto bound = skew_bound();
-  if (prior_skew_ && e0.solver.has_solution() && bound) {
-    const double disagreement = std::fabs(e0.solver.solution().slope - *prior_skew_);
-    if (*bound < disagreement || *bound < prior_skew_bound_) prior_skew_.reset();
+  if (prior_skew_ && e0.solver.has_solution()) {
+    if (prior_until_solution_) {
+      prior_skew_.reset();
+    } else if (bound) {
+      const double disagreement = std::fabs(e0.solver.solution().slope - *prior_skew_);
+      if (*bound < disagreement || *bound < prior_skew_bound_) prior_skew_.reset();
+    }
   }
   if (prior_skew_) {
     last_model_ = prior_model();

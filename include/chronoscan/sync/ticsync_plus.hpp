@@ -118,6 +118,7 @@ class TicSyncPlus final : public ClockEstimator {
   // better than it (its bound below the prior's) or disagrees with it beyond its bound.
   std::optional<double> prior_skew_;
   double prior_skew_bound_ = 0;
+  bool prior_until_solution_ = false;
   double last_skew_bound_ = std::numeric_limits<double>::infinity();
   std::optional<ClockModel> last_model_;
 };
