@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libgtest-dev libgmock-dev libbenchmark-dev     # tests and benchmarks
   libcli11-dev nlohmann-json3-dev libfmt-dev     # the CLI
-  clang libclang-rt-14-dev                       # libFuzzer targets and sanitizers
+  clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
 )
 
 missing=()
