@@ -7,6 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libgtest-dev libgmock-dev libbenchmark-dev     # tests and benchmarks
   libcli11-dev nlohmann-json3-dev libfmt-dev     # the CLI
+  libssl-dev iproute2                            # HMAC-SHA256 (libcrypto), network namespaces
   clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
 )
 
@@ -15,14 +16,31 @@ for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 
-if [ ${#missing[@]} -eq 0 ]; then
-  echo "install-deps: all ${#PACKAGES[@]} packages present"
-  exit 0
-fi
-
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
-echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+else
+  echo "install-deps: installing ${missing[*]}"
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# chrony is a peer in the interoperability tests, never a service here: keep its
+# maintainer scripts from starting chronyd (which would try to steer this machine's
+# clock). The tests run their own chronyd with -x, which never touches the clock.
+if ! dpkg-query -W -f='${Status}' chrony 2>/dev/null | grep -q "install ok installed"; then
+  echo "install-deps: installing chrony (service start suppressed)"
+  policy=/usr/sbin/policy-rc.d
+  created=0
+  if [ ! -e "$policy" ]; then
+    printf '#!/bin/sh\nexit 101\n' | $SUDO tee "$policy" > /dev/null
+    $SUDO chmod +x "$policy"
+    created=1
+  fi
+  $SUDO apt-get update -qq || true
+  $SUDO apt-get install -y -qq --no-install-recommends chrony
+  if [ "$created" = 1 ]; then $SUDO rm -f "$policy"; fi
+fi
