@@ -2,7 +2,12 @@
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "CHRONOSCAN_BUILD_FUZZ needs clang (CXX=clang++)")
 endif()
-foreach(target fuzz_exchange_csv fuzz_estimators)
-  chronoscan_executable(${target} SOURCES ${target}.cpp DEPS chronoscan::sync)
+# Each entry is <target>:<module>, the library whose parser the target drives.
+foreach(entry fuzz_exchange_csv:sync fuzz_estimators:sync fuzz_native_packet:net
+              fuzz_ntp_packet:net)
+  string(REPLACE ":" ";" parts ${entry})
+  list(GET parts 0 target)
+  list(GET parts 1 module)
+  chronoscan_executable(${target} SOURCES ${target}.cpp DEPS chronoscan::${module})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
 endforeach()

@@ -5,3 +5,13 @@ chronoscan_library(sync SOURCES ${CHRONOSCAN_SYNC_SOURCES})
 # Shared utilities (atomic file output, ...): standard library and POSIX only.
 file(GLOB CHRONOSCAN_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp)
 chronoscan_library(common SOURCES ${CHRONOSCAN_COMMON_SOURCES})
+
+# The network time service: sockets, packets, server, client daemon, application library.
+find_package(OpenSSL REQUIRED)
+find_package(Threads REQUIRED)
+file(GLOB CHRONOSCAN_NET_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/net/*.cpp)
+if(CHRONOSCAN_NET_SOURCES)
+  chronoscan_library(net SOURCES ${CHRONOSCAN_NET_SOURCES}
+                     DEPS chronoscan::sync chronoscan::common
+                     PRIVATE_DEPS OpenSSL::Crypto Threads::Threads)
+endif()

@@ -16,6 +16,9 @@ endfunction()
 
 chronoscan_module_tests(sync)
 chronoscan_module_tests(common)
+if(TARGET chronoscan_net)
+  chronoscan_module_tests(net)
+endif()
 if(TARGET chronoscan-tests-common)
   # The CLI's SVG plot writer has no library of its own; its tests live with common's.
   target_sources(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps/chronoscan/svg_plot.cpp)
@@ -39,3 +42,12 @@ add_test(NAME install.find_package
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -DGENERATOR=${CMAKE_GENERATOR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run.cmake)
 set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 300)
+
+# Live tests of the time service: real processes on loopback (slow: tens of seconds).
+if(TARGET chronoscan AND TARGET chronoscan_net)
+  chronoscan_executable(chronoscan-tests-live SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/live/test_live.cpp
+                        DEPS chronoscan::net GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(chronoscan-tests-live PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
+  add_dependencies(chronoscan-tests-live chronoscan)
+  gtest_discover_tests(chronoscan-tests-live DISCOVERY_TIMEOUT 60 PROPERTIES LABELS live TIMEOUT 300)
+endif()

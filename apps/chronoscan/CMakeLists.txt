@@ -4,8 +4,9 @@ find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 
 chronoscan_executable(chronoscan
-  SOURCES main.cpp cli_util.cpp sync_commands.cpp demo.cpp svg_plot.cpp
-  DEPS chronoscan::sync chronoscan::common CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
+  SOURCES main.cpp cli_util.cpp sync_commands.cpp net_commands.cpp impair_command.cpp demo.cpp
+          svg_plot.cpp process.cpp live_experiment.cpp
+  DEPS chronoscan::sync chronoscan::net chronoscan::common CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt
        Threads::Threads)
 target_compile_definitions(chronoscan PRIVATE CHRONOSCAN_VERSION="${PROJECT_VERSION}")
 install(TARGETS chronoscan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -6,6 +6,8 @@
 
 #include "cli_util.hpp"
 #include "demo.hpp"
+#include "impair_command.hpp"
+#include "net_commands.hpp"
 #include "sync_commands.hpp"
 
 #ifndef CHRONOSCAN_VERSION
@@ -27,6 +29,9 @@ int main(int argc, char** argv) {
       "0.95\n"
       "Run 'chronoscan <command> --help' for more.");
   chronoscan::cli::add_sync_commands(app);
+  CLI::App* sync = app.get_subcommand("sync");
+  chronoscan::cli::add_net_commands(*sync);
+  chronoscan::cli::add_impair_command(*sync);
   chronoscan::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);

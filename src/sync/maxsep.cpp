@@ -183,17 +183,19 @@ ClockModel midline_model(const ReferenceFrame& frame, const MaxSepSolution& sol)
 
 // ---------------------------------------------------------------------------------
 
-void MaxSepWindow::add(const ReferenceFrame::Points& p, double half_rtt_s) {
+void MaxSepWindow::add(const ReferenceFrame::Points& p, bool is_fast, double delay_s) {
   solver.add_lower(p.lower);
   solver.add_upper(p.upper);
   if (n == 0) {
     first_t = p.lower.t;
     last_t = p.upper.t;
+    fast = 0;
     delay_sum_s = 0;
   }
   first_t = std::min(first_t, p.lower.t);
   last_t = std::max(last_t, p.upper.t);
-  delay_sum_s += half_rtt_s;
+  fast += is_fast;
+  delay_sum_s += delay_s;
   ++n;
 }
 

@@ -26,16 +26,52 @@ bool DelayStatistics::add(const Exchange& e) {
   const std::int64_t rtt_ns = e.round_trip().count();
   if (rtt_ns < 0) return true;  // a clock stepped mid-exchange: no delay information
   const double half_s = 0.5e-9 * static_cast<double>(rtt_ns);
-  const bool kept = fitter_.add(half_s);
-  if (kept) {
-    if (!have_min_ || half_s < min_half_rtt_s_) min_half_rtt_s_ = half_s;
-    have_min_ = true;
+  // What matters to the error model is the lower end of the delays. A second mode far
+  // out (held or retransmitted packets) drags the moments of a single Weibull apart, and
+  // the chi-square gate on the mean and variance cannot remove a mode that makes up 10 %
+  // of the data. So delays beyond kTailMedians times the median excess over the minimum
+  // (both over the last kRing delays, all of them, so that a network that really slows
+  // down moves the median too) are kept out of the fit.
+  ring_[ring_pos_] = half_s;
+  ring_pos_ = (ring_pos_ + 1) % ring_.size();
+  if (ring_n_ < ring_.size()) ++ring_n_;
+  if (ring_n_ < kTailGateWarmup) return true;  // held until the gate can judge them
+  if (ring_n_ < ring_.size() || ring_pos_ % 16 == 0) {
+    std::copy(ring_.begin(), ring_.begin() + static_cast<std::ptrdiff_t>(ring_n_),
+              scratch_.begin());
+    const auto mid = scratch_.begin() + static_cast<std::ptrdiff_t>(ring_n_ / 2);
+    std::nth_element(scratch_.begin(), mid,
+                     scratch_.begin() + static_cast<std::ptrdiff_t>(ring_n_));
+    median_s_ = *mid;
+    floor_s_ = *std::min_element(scratch_.begin(),
+                                 scratch_.begin() + static_cast<std::ptrdiff_t>(ring_n_));
   }
-  return kept;
+  const auto body = [&](double x) {
+    return median_s_ - floor_s_ <= 1e-6 || x <= floor_s_ + kTailMedians * (median_s_ - floor_s_);
+  };
+  const auto fit = [&](double x) {
+    const bool k = fitter_.add(x);
+    if (k && (!have_min_ || x < min_half_rtt_s_)) min_half_rtt_s_ = x;
+    have_min_ = have_min_ || k;
+    return k;
+  };
+  if (ring_n_ == kTailGateWarmup) {  // the held delays, now that there is a median
+    for (std::size_t i = 0; i + 1 < kTailGateWarmup; ++i) {
+      if (body(ring_[i])) fit(ring_[i]);
+    }
+  }
+  if (!body(half_s)) {
+    ++tail_gated_;
+    return false;
+  }
+  return fit(half_s);
 }
 
 void DelayStatistics::reset() {
   fitter_.reset();
+  tail_gated_ = 0;
+  ring_n_ = ring_pos_ = 0;
+  median_s_ = floor_s_ = 0;
   have_min_ = false;
   min_half_rtt_s_ = 0;
 }

@@ -52,7 +52,7 @@ void TicSyncPlus::reset_bank() {
 }
 
 // Algorithm 4 (UPDATE-ESTIMATOR-BANK).
-void TicSyncPlus::update_bank(const ReferenceFrame::Points& p, double half_rtt_s) {
+void TicSyncPlus::update_bank(const ReferenceFrame::Points& p, bool fast, double delay_s) {
   const std::size_t s = bank_.size() - 1;
   const std::size_t w = opt_.min_window;
   if (bank_[1].n == w) {
@@ -61,7 +61,7 @@ void TicSyncPlus::update_bank(const ReferenceFrame::Points& p, double half_rtt_s
     }
     bank_[1].clear();
   }
-  for (MaxSepWindow& m : bank_) m.add(p, half_rtt_s);
+  for (MaxSepWindow& m : bank_) m.add(p, fast, delay_s);
 }
 
 std::optional<TicSyncPlus::Thresholds> TicSyncPlus::thresholds() const {
@@ -78,12 +78,25 @@ std::optional<TicSyncPlus::Thresholds> TicSyncPlus::thresholds() const {
 
 std::optional<double> TicSyncPlus::slope_threshold(std::size_t i, const Thresholds& th) const {
   const MaxSepWindow& m = bank_[i];
-  if (m.n < 2 || !m.solver.has_solution() || m.last_t <= m.first_t) return std::nullopt;
+  // A window that has just restarted holds a handful of exchanges, one of which may be a
+  // straggler far outside the delay model; its slope says nothing until it has half of
+  // the smallest window (E_1 then tests half the time, the others always).
+  const std::size_t min_n = i == 0 ? 2 : std::max<std::size_t>(3, opt_.min_window / 2);
+  if (m.n < min_n || !m.solver.has_solution() || m.last_t <= m.first_t) return std::nullopt;
   // The network may have become slower than the long-run fit says: scale the fit up to
-  // the mean delay seen in this window (mean - location = lambda Gamma(1 + 1/k), 7.54).
+  // what this window saw, by two estimates of the same shape's scale (7.54). Under the
+  // model a fraction F(location + lambda) = 1 - 1/e of delays are "fast"; a window with a
+  // fraction p of them has the scale lambda (-ln(1 - p))^(-1/k), which ignores a far tail
+  // (held or retransmitted packets). Its mean delay (each capped at 3 scales) gives
+  // (mean - location) / Gamma(1 + 1/k), which reacts sooner to a uniform slow-down.
   double scale = th.delays.scale;
-  const double local = (m.mean_delay_s() - th.delays.location) / th.gamma1;
-  if (opt_.window_delay_scaling && std::isfinite(local)) scale = std::max(scale, local);
+  if (opt_.window_delay_scaling) {
+    const double by_quantile =
+        th.delays.scale * std::pow(-std::log1p(-m.fast_fraction()), -1.0 / th.delays.shape);
+    const double by_mean = (m.mean_delay_s() - th.delays.location) / th.gamma1;
+    if (std::isfinite(by_quantile)) scale = std::max(scale, by_quantile);
+    if (std::isfinite(by_mean)) scale = std::max(scale, by_mean);
+  }
   const double period_s = m.span_s() / static_cast<double>(m.n - 1);
   if (opt_.table81_thresholds) {
     WeibullParams w = th.delays;
@@ -236,13 +249,15 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
 
   const bool kept = delays_.add(e);
   if (!kept) ++stats_.outliers;
-  // Each window keeps the mean of its delays (so its bounds widen when the network
-  // slows), with single outliers capped at 20 scales above the fit's location.
-  double half_rtt_s =
-      0.5e-9 * static_cast<double>(std::max<std::int64_t>(0, e.round_trip().count()));
-  if (const auto w = delays_.model())
-    half_rtt_s = std::min(half_rtt_s, w->location + 20 * w->scale);
-  update_bank(*pts, half_rtt_s);
+  // Each window counts its "fast" exchanges, so that its thresholds widen when the
+  // network slows (window_delay_scaling).
+  bool fast = true;
+  double delay_s = 0.5e-9 * static_cast<double>(std::max<std::int64_t>(0, e.round_trip().count()));
+  if (const auto w = delays_.model()) {
+    fast = delay_s <= w->location + w->scale;
+    delay_s = std::min(delay_s, w->location + 3 * w->scale);
+  }
+  update_bank(*pts, fast, delay_s);
   if (event == SyncEvent::kNone) {
     event = detect_upsets(bank_[0].last_t);
     if (event != SyncEvent::kNone) {
@@ -250,7 +265,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
       if (event == SyncEvent::kSkewChange) ++stats_.skew_changes;
       if (event == SyncEvent::kSmallReset) ++stats_.small_resets;
       restart_after_upset(event);
-      for (MaxSepWindow& m : bank_) m.add(*pts, half_rtt_s);
+      for (MaxSepWindow& m : bank_) m.add(*pts, fast, delay_s);
     }
   }
   ++since_upset_;

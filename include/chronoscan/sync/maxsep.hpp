@@ -109,16 +109,23 @@ struct MaxSepWindow {
   std::size_t n = 0;         ///< exchanges in the window
   std::int64_t first_t = 0;  ///< earliest relative server time in the window (a t1)
   std::int64_t last_t = 0;   ///< latest relative server time in the window (a t2)
-  double delay_sum_s = 0;    ///< sum of the exchanges' half round trips, seconds
+  std::size_t fast = 0;      ///< exchanges whose delay was below the reference (see add)
+  double delay_sum_s = 0;    ///< sum of the (capped) delays passed to add, seconds
 
   explicit MaxSepWindow(std::size_t hull_capacity = 64) : solver(hull_capacity) {}
-  /// Adds an exchange's bound points and its half round trip (seconds).
-  void add(const ReferenceFrame::Points& p, double half_rtt_s = 0);
+  /// Adds an exchange's bound points; `fast` says its delay was at or below a reference
+  /// level of the delay model (TICSync+ uses location + scale: a fraction 1 - 1/e of the
+  /// delays of a network that behaves as modelled).
+  void add(const ReferenceFrame::Points& p, bool fast = true, double delay_s = 0);
   void clear();
   /// Server time covered, seconds.
   double span_s() const { return 1e-9 * static_cast<double>(last_t - first_t); }
-  /// Mean half round trip over the window, seconds (0 when empty).
+  /// Mean of the delays passed to add, seconds.
   double mean_delay_s() const { return n ? delay_sum_s / static_cast<double>(n) : 0.0; }
+  /// The fraction of fast exchanges, with a continuity correction: (fast + 1/2) / (n + 1).
+  double fast_fraction() const {
+    return (static_cast<double>(fast) + 0.5) / (static_cast<double>(n) + 1.0);
+  }
 };
 
 }  // namespace chronoscan::sync

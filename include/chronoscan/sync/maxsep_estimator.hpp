@@ -2,6 +2,7 @@
 // with its error bound from an online fit of the delay distribution (secs. 7.5, 8.1).
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -40,12 +41,19 @@ class DelayStatistics {
   std::size_t count() const { return fitter_.count(); }
   /// Samples before the fitted location is trusted for min_delay_lower_bound_s.
   static constexpr std::size_t trusted_samples = 100;
-  std::size_t outliers() const { return fitter_.outliers(); }
+  std::size_t outliers() const { return fitter_.outliers() + tail_gated_; }
 
   static OnlineWeibullOptions default_options();
 
  private:
+  static constexpr std::size_t kTailGateWarmup = 20;  ///< delays before the tail gate
+  static constexpr double kTailMedians = 8;           ///< tail gate, in median excesses
   OnlineWeibullFitter fitter_;
+  std::size_t tail_gated_ = 0;
+  std::array<double, 256> ring_{};     // the last delays, gated or not
+  std::array<double, 256> scratch_{};  // for the median, without allocating
+  std::size_t ring_n_ = 0, ring_pos_ = 0;
+  double median_s_ = 0, floor_s_ = 0;  // over the ring
   std::optional<WeibullParams> fixed_;
   double min_half_rtt_s_ = 0;
   bool have_min_ = false;

@@ -90,7 +90,7 @@ class TicSyncPlus final : public ClockEstimator {
 
  private:
   void reset_bank();
-  void update_bank(const ReferenceFrame::Points& p, double half_rtt_s);  // Algorithm 4
+  void update_bank(const ReferenceFrame::Points& p, bool fast, double delay_s);  // Algorithm 4
   // What the upset tests need, computed once per update.
   struct Thresholds {
     WeibullParams delays;   // long-run delay fit
