@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -19,6 +20,7 @@
 #include "chronoscan/sync/simulation.hpp"
 #include "chronoscan/sync/ticsync_plus.hpp"
 #include "cli_util.hpp"
+#include "live_experiment.hpp"
 #include "svg_plot.hpp"
 
 namespace chronoscan::cli {
@@ -31,6 +33,7 @@ namespace {
 struct DemoArgs {
   std::string out = "chronoscan-demo";
   std::uint64_t seed = 7;
+  double live_seconds = 20;
 };
 
 // Two clocks on a robot LAN: the client runs 60 PPM fast and 250 ms ahead; NTP steps it
@@ -310,10 +313,93 @@ void run_sync_stage(const DemoArgs& a, common::StagedDirectory& dir, json& summa
                      {"ticsync_plus_bound_coverage_after_10s", cov.coverage}};
 }
 
+// Stage 2: the time service live on loopback: server, impairment proxy, two emulated
+// clients (one stepped by NTP), and chronyd alongside when it is installed.
+void run_live_stage(const DemoArgs& a, common::StagedDirectory& dir, json& summary) {
+  fmt::print("\n== Stage 2: the time service, live on loopback (thesis sec. 6.1, 6.5) ==\n");
+  const std::string work = dir.path("live");
+  std::filesystem::create_directories(work);
+  LiveOptions o;
+  o.work_dir = work;
+  o.duration_s = a.live_seconds;
+  o.seed = a.seed;
+  o.clients = {LiveClientSpec{"robot-a", 100, 250, {}, {}},
+               LiveClientSpec{"robot-b", -35, -80, {fmt::format("{}:8", a.live_seconds / 2)}, {}}};
+  fmt::print(
+      "server + impairment proxy (0.5 ms + Weibull(2.52, 350 us) each way, 10 % loss, 5 % "
+      "duplicates,\n"
+      "10 % reordered by 150 ms) + robot-a (100 PPM, +250 ms) + robot-b (-35 PPM, -80 ms, NTP step "
+      "+8 ms at "
+      "{:.0f} s){} for {:.0f} s\n",
+      a.live_seconds / 2, o.chrony ? " + chronyd -x" : "", a.live_seconds);
+  const LiveResult r = run_live_experiment(o);
+  auto us = [](const std::optional<double>& v) {
+    return v ? fmt::format("{:.1f}", *v / 1e3) : std::string("-");
+  };
+  fmt::print("{:<12} {:>12} {:>12} {:>16} {:>10}\n", "client", "|err|@5s us", "|err|@10s",
+             "max after 5 s", "coverage");
+  json clients = json::array();
+  for (const auto& c : r.clients) {
+    fmt::print("{:<12} {:>12} {:>12} {:>16.1f} {:>10.3f}\n", c.name, us(c.abs_error_at_5s),
+               us(c.abs_error_at_10s), c.max_abs_error_after_5s / 1e3, c.coverage_after_10s);
+    for (const auto& d : c.detections) {
+      fmt::print("    {}: {}\n", d.what,
+                 d.delay_s ? fmt::format("detected after {:.2f} s", *d.delay_s)
+                           : std::string("not detected"));
+    }
+    clients.push_back(
+        {{"name", c.name},
+         {"abs_error_us_at_5s", c.abs_error_at_5s ? json(*c.abs_error_at_5s / 1e3) : json(nullptr)},
+         {"abs_error_us_at_10s",
+          c.abs_error_at_10s ? json(*c.abs_error_at_10s / 1e3) : json(nullptr)},
+         {"max_abs_error_us_after_5s", c.max_abs_error_after_5s / 1e3},
+         {"bound_coverage_after_10s", c.coverage_after_10s}});
+  }
+  if (r.chrony.ran) {
+    fmt::print(
+        "{:<12} {:>12} {:>12}   (chronyd -x on the same path; its clock is the server's, so\n"
+        "{:<12} {:>12} {:>12}    its tracking offset is its error)\n",
+        "chronyd", us(r.chrony.abs_error_at_5s), us(r.chrony.abs_error_at_10s), "", "", "");
+  } else {
+    fmt::print("chrony comparison skipped: {}\n", r.chrony.note);
+  }
+  plot::Figure f;
+  f.title = "Live: |error| against truth on an impaired loopback path";
+  f.x.label = "time since start [s]";
+  f.y = {"|error| [us]", true, 0.01, 1e6};
+  for (const auto& c : r.clients) {
+    plot::Series s{c.name, {}, {}, plot::Series::Style::kLine, "", 1.4, 1};
+    for (const auto& row : c.rows) {
+      s.x.push_back(row.t_s);
+      s.y.push_back(std::max(std::fabs(row.error_ns) / 1e3, 1e-3));
+    }
+    f.series.push_back(s);
+    for (const auto& d : c.detections) f.markers.push_back({d.at_s, c.name + " step", "", true});
+  }
+  if (!r.chrony.offsets.empty()) {
+    plot::Series s{"chronyd -x", {}, {}, plot::Series::Style::kPoints, "#000000", 1, 2.5};
+    for (const auto& [t, off] : r.chrony.offsets) {
+      s.x.push_back(t);
+      s.y.push_back(std::max(std::fabs(off) / 1e3, 1e-3));
+    }
+    f.series.push_back(s);
+  }
+  common::write_file_atomically(dir.path("live_error.svg"), plot::render_svg(f));
+  summary["live"] = {
+      {"seconds", a.live_seconds},
+      {"clients", clients},
+      {"chrony_ran", r.chrony.ran},
+      {"chrony_abs_error_us_at_5s",
+       r.chrony.abs_error_at_5s ? json(*r.chrony.abs_error_at_5s / 1e3) : json(nullptr)},
+      {"chrony_abs_error_us_at_10s",
+       r.chrony.abs_error_at_10s ? json(*r.chrony.abs_error_at_10s / 1e3) : json(nullptr)}};
+}
+
 void run_demo(const DemoArgs& a) {
   common::StagedDirectory dir(a.out);
   json summary;
   run_sync_stage(a, dir, summary);
+  if (a.live_seconds > 0) run_live_stage(a, dir, summary);
   common::write_file_atomically(dir.path("summary.json"), summary.dump(2) + "\n");
   common::write_file_atomically(
       dir.path("README.md"),
@@ -325,12 +411,17 @@ void run_demo(const DemoArgs& a) {
       "- `sync_ticsync_estimates.csv` - TICSync+ estimates, 95 % bounds and events, with truth\n"
       "- `sync_corridor.svg` - the bounds corridor with the lines of maximum separation\n"
       "- `sync_error.svg` - error against truth of TICSync+ and its peers; TICSync+'s bound\n"
-      "- `summary.json` - the printed tables\n");
+      "- `summary.json` - the printed tables\n\n"
+      "Stage 2, the time service live on loopback:\n\n"
+      "- `live/` - logs of the server, impairment proxy, clients (exchanges, estimates with truth) "
+      "and chronyd\n"
+      "- `live_error.svg` - error against truth of both clients, and of chronyd -x on the same "
+      "path\n");
   dir.commit();
   fmt::print(
       "\nWrote {}/: summary.json, sync_corridor.svg, sync_error.svg, sync_exchanges.csv, "
-      "sync_truth.csv, sync_ticsync_estimates.csv\n",
-      a.out);
+      "sync_truth.csv, sync_ticsync_estimates.csv{}\n",
+      a.out, a.live_seconds > 0 ? ", live_error.svg, live/" : "");
 }
 
 }  // namespace
@@ -342,6 +433,8 @@ void add_demo_command(CLI::App& app) {
   c->add_option("--out,-o", a->out, "output directory (replaced atomically)")
       ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed of the simulated data")->capture_default_str();
+  c->add_option("--live-seconds", a->live_seconds, "length of the live network stage (0 = skip it)")
+      ->capture_default_str();
   c->footer("Example:\n  chronoscan demo            # writes ./chronoscan-demo/");
   c->callback([a] { run_demo(*a); });
 }

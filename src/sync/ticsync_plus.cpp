@@ -219,6 +219,12 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
     ++stats_.rejected;
     return {UpdateStatus::kInvalid, SyncEvent::kNone};
   }
+  // An exchange sent before the one that revealed the last upset (its reply was late)
+  // may straddle that upset: it belongs to neither side.
+  if (had_upset_ && e.client_send < restart_client_send_) {
+    ++stats_.rejected;
+    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
+  }
   auto pts = frame_.locate(e);
   SyncEvent event = SyncEvent::kNone;
   if (!pts) {
@@ -238,6 +244,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
       return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
     }
     restart_after_upset(SyncEvent::kReset);
+    restart_client_send_ = e.client_send;
     frame_ = fresh;
     pts = fresh_pts;
     event = SyncEvent::kReset;
@@ -265,6 +272,7 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
       if (event == SyncEvent::kSkewChange) ++stats_.skew_changes;
       if (event == SyncEvent::kSmallReset) ++stats_.small_resets;
       restart_after_upset(event);
+      restart_client_send_ = e.client_send;
       for (MaxSepWindow& m : bank_) m.add(*pts, fast, delay_s);
     }
   }

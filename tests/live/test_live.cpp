@@ -374,3 +374,19 @@ TEST_F(Live, QueryOverSocketAndSharedMemory) {
   ASSERT_TRUE(client.wait(20));
   EXPECT_FALSE(fs::exists(sock));  // cleaned up on exit
 }
+
+// One server, 2000 emulated clients at 10 Hz for 10 s: under 1 % unanswered.
+TEST_F(Live, TwoThousandClients) {
+  Background server("sync serve --listen 127.0.0.1:0", dir_ / "server.log");
+  const int port = wait_port(dir_ / "server.log", "time on 127.0.0.1:");
+  ASSERT_GT(port, 0);
+  ASSERT_EQ(run("sync loadgen --server 127.0.0.1:" + std::to_string(port) +
+                " --clients 2000 --rate 10 --duration 10 --json '" + (dir_ / "load.json").string() +
+                "' > '" + (dir_ / "load.log").string() + "' 2>&1"),
+            0)
+      << slurp(dir_ / "load.log");
+  const json r = json::parse(slurp(dir_ / "load.json"));
+  EXPECT_GT(r["sent"].get<int>(), 190000) << r.dump();
+  EXPECT_LT(r["unanswered_fraction"].get<double>(), 0.01) << r.dump();
+  EXPECT_GT(r["turnaround_p99_ns"].get<double>(), 0) << r.dump();
+}

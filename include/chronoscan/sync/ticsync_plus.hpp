@@ -52,7 +52,7 @@ struct TicSyncPlusOptions {
 /// Counters of what TICSync+ has seen.
 struct TicSyncPlusStats {
   std::size_t exchanges = 0;  ///< accepted
-  std::size_t rejected = 0;   ///< invalid or out of range
+  std::size_t rejected = 0;   ///< invalid, out of range, or straddling a detected upset
   std::size_t resets = 0;
   std::size_t skew_changes = 0;
   std::size_t small_resets = 0;
@@ -114,6 +114,7 @@ class TicSyncPlus final : public ClockEstimator {
   std::size_t consecutive_out_of_range_ = 0;
   std::size_t since_upset_ = 0;
   bool had_upset_ = false;
+  ClientTime restart_client_send_;  // client_send of the exchange that revealed the last upset
   // After an upset: the previous skew, served with E_0's data until E_0's own slope is
   // better than it (its bound below the prior's) or disagrees with it beyond its bound.
   std::optional<double> prior_skew_;
