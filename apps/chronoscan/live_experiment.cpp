@@ -108,6 +108,27 @@ LiveClientResult score_client(const LiveClientSpec& spec, const std::string& csv
     }
     res.detections.push_back(d);
   }
+  std::vector<std::pair<double, double>> unsettled;
+  for (std::size_t u = 0; u < res.detections.size(); ++u) {
+    const auto& d = res.detections[u];
+    const double until = u + 1 < res.detections.size() ? res.detections[u + 1].at_s : INFINITY;
+    unsettled.emplace_back(d.at_s - 0.05, d.delay_s ? d.at_s + *d.delay_s + 1.0 : until);
+  }
+  std::size_t settled_bounded = 0, settled_covered = 0;
+  for (const auto& r : res.rows) {
+    if (r.t_s < 5) continue;
+    bool out = false;
+    for (const auto& [a, b] : unsettled) out = out || (r.t_s >= a && r.t_s < b);
+    if (out) continue;
+    res.max_abs_error_settled = std::max(res.max_abs_error_settled, std::fabs(r.error_ns));
+    if (r.t_s >= 10 && std::isfinite(r.bound_ns)) {
+      ++settled_bounded;
+      settled_covered += std::fabs(r.error_ns) <= r.bound_ns;
+    }
+  }
+  res.coverage_settled =
+      settled_bounded ? static_cast<double>(settled_covered) / static_cast<double>(settled_bounded)
+                      : 0;
   return res;
 }
 

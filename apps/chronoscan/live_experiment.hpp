@@ -49,6 +49,10 @@ struct LiveClientResult {
   double max_abs_error_after_5s = 0, max_abs_error_after_60s = 0;             ///< ns
   double coverage_after_10s = 0;
   std::size_t bounded_after_10s = 0;
+  /// The same after 5 s (10 s for coverage), leaving out each upset's detection time and
+  /// one second of recovery after it (from an undetected upset, all until the next one).
+  double max_abs_error_settled = 0;  ///< ns
+  double coverage_settled = 0;
   struct Detection {
     std::string what;
     double at_s;

@@ -421,6 +421,8 @@ json live_json(const LiveResult& r) {
                               {"max_abs_error_ns_after_5s", c.max_abs_error_after_5s},
                               {"max_abs_error_ns_after_60s", c.max_abs_error_after_60s},
                               {"bound_coverage_after_10s", c.coverage_after_10s},
+                              {"max_abs_error_ns_settled", c.max_abs_error_settled},
+                              {"bound_coverage_settled", c.coverage_settled},
                               {"rows", c.rows.size()},
                               {"detections", det}});
   }
@@ -469,19 +471,21 @@ void print_live(const LiveResult& r) {
   auto us = [](const std::optional<double>& v) {
     return v ? fmt::format("{:.1f}", *v / 1e3) : std::string("-");
   };
-  fmt::print("{:<12} {:>11} {:>11} {:>11} {:>14} {:>14} {:>10}\n", "client", "|err|@5s us",
-             "|err|@10s", "|err|@60s", "max after 5s", "max after 60s", "coverage");
+  fmt::print("{:<12} {:>11} {:>11} {:>11} {:>14} {:>14} {:>10} {:>13} {:>12}\n", "client",
+             "|err|@5s us", "|err|@10s", "|err|@60s", "max after 5s", "max after 60s", "coverage",
+             "max settled*", "cov settled*");
   for (const auto& c : r.clients) {
-    fmt::print("{:<12} {:>11} {:>11} {:>11} {:>14.1f} {:>14.1f} {:>10.3f}\n", c.name,
-               us(c.abs_error_at_5s), us(c.abs_error_at_10s), us(c.abs_error_at_60s),
+    fmt::print("{:<12} {:>11} {:>11} {:>11} {:>14.1f} {:>14.1f} {:>10.3f} {:>13.1f} {:>12.3f}\n",
+               c.name, us(c.abs_error_at_5s), us(c.abs_error_at_10s), us(c.abs_error_at_60s),
                c.max_abs_error_after_5s / 1e3, c.max_abs_error_after_60s / 1e3,
-               c.coverage_after_10s);
+               c.coverage_after_10s, c.max_abs_error_settled / 1e3, c.coverage_settled);
     for (const auto& d : c.detections) {
       fmt::print("    {} at {:.0f} s: {}\n", d.what, d.at_s,
                  d.delay_s ? fmt::format("detected after {:.2f} s", *d.delay_s)
                            : std::string("not detected"));
     }
   }
+  fmt::print("* leaving out each upset until 1 s after its detection\n");
   if (r.chrony.ran) {
     fmt::print("{:<12} {:>11} {:>11} {:>11}   ({} tracking updates; 1 s log resolution)\n",
                "chronyd -x", us(r.chrony.abs_error_at_5s), us(r.chrony.abs_error_at_10s),

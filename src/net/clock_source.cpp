@@ -6,6 +6,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "chronoscan/common/os_error.hpp"
+
 namespace chronoscan::net {
 
 namespace {
@@ -14,15 +16,7 @@ constexpr double kMaxPpm = 0.5e6;
 constexpr double kMaxMs = 1e12;    // ~31.7 years
 constexpr double kMaxTimeS = 1e9;  // ~31.7 years
 
-// strerror_r comes in a GNU (char*) and an XSI (int) flavour; accept either.
-[[maybe_unused]] const char* strerror_result(const char* gnu, const char*) { return gnu; }
-[[maybe_unused]] const char* strerror_result(int rc, const char* buffer) {
-  return rc == 0 ? buffer : "unknown error";
-}
-std::string os_error(int err) {
-  char buffer[256] = {};
-  return strerror_result(strerror_r(err, buffer, sizeof buffer), buffer);
-}
+using common::os_error;
 
 std::int64_t ms_to_ns(double ms) { return sync::detail::saturating_round(ms * 1e6); }
 std::int64_t s_to_ns(double s) { return sync::detail::saturating_round(s * 1e9); }

@@ -8,21 +8,13 @@
 #include <cerrno>
 #include <cstring>
 
+#include "chronoscan/common/os_error.hpp"
+
 namespace chronoscan::net {
 
 namespace {
 
-[[maybe_unused]] const char* strerror_result(const char* gnu_message, const char*) {
-  return gnu_message;
-}
-[[maybe_unused]] const char* strerror_result(int xsi_rc, const char* buffer) {
-  return xsi_rc == 0 ? buffer : "unknown error";
-}
-
-std::string os_error(int err) {
-  char buffer[256] = {};
-  return strerror_result(strerror_r(err, buffer, sizeof buffer), buffer);
-}
+using common::os_error;
 
 const sockaddr_in& v4(const Endpoint& e) { return *reinterpret_cast<const sockaddr_in*>(&e.addr); }
 const sockaddr_in6& v6(const Endpoint& e) {

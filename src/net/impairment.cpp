@@ -20,23 +20,14 @@
 #include <utility>
 #include <vector>
 
+#include "chronoscan/common/os_error.hpp"
 #include "chronoscan/net/udp_socket.hpp"
 
 namespace chronoscan::net {
 
 namespace {
 
-[[maybe_unused]] const char* strerror_result(const char* gnu_message, const char*) {
-  return gnu_message;
-}
-[[maybe_unused]] const char* strerror_result(int xsi_rc, const char* buffer) {
-  return xsi_rc == 0 ? buffer : "unknown error";
-}
-
-std::string os_error(int err) {
-  char buffer[256] = {};
-  return strerror_result(strerror_r(err, buffer, sizeof buffer), buffer);
-}
+using common::os_error;
 
 constexpr std::int64_t kMaxWaitNs = 50'000'000;    // stop flag granularity
 constexpr std::int64_t kMaxAgeNs = 1'000'000'000;  // cap on a datagram's buffered age

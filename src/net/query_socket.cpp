@@ -19,6 +19,8 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "chronoscan/common/os_error.hpp"
+
 namespace chronoscan::net {
 
 namespace {
@@ -31,14 +33,7 @@ constexpr std::size_t kEchoBytes = 48;  // of a bad request, quoted back in the 
 
 // ---- small helpers ------------------------------------------------------------------
 
-[[maybe_unused]] const char* strerror_result(const char* gnu, const char*) { return gnu; }
-[[maybe_unused]] const char* strerror_result(int rc, const char* buffer) {
-  return rc == 0 ? buffer : "unknown error";
-}
-std::string os_error(int err) {
-  char buffer[256] = {};
-  return strerror_result(strerror_r(err, buffer, sizeof buffer), buffer);
-}
+using common::os_error;
 
 std::int64_t mono_ns() {
   timespec ts{};

@@ -13,21 +13,13 @@
 #include <stdexcept>
 #include <string>
 
+#include "chronoscan/common/os_error.hpp"
+
 namespace chronoscan::net {
 
 namespace {
 
-[[maybe_unused]] const char* strerror_result(const char* gnu_message, const char*) {
-  return gnu_message;
-}
-[[maybe_unused]] const char* strerror_result(int xsi_rc, const char* buffer) {
-  return xsi_rc == 0 ? buffer : "unknown error";
-}
-
-std::string os_error(int err) {
-  char buffer[256] = {};
-  return strerror_result(strerror_r(err, buffer, sizeof buffer), buffer);
-}
+using common::os_error;
 
 [[noreturn]] void throw_os_error(const std::string& what, int err) {
   throw std::runtime_error(what + ": " + os_error(err));

@@ -1,6 +1,7 @@
 #include "chronoscan/sync/maxsep.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace chronoscan::sync {
@@ -189,13 +190,17 @@ void MaxSepWindow::add(const ReferenceFrame::Points& p, bool is_fast, double del
   if (n == 0) {
     first_t = p.lower.t;
     last_t = p.upper.t;
+    scored = 0;
     fast = 0;
     delay_sum_s = 0;
   }
   first_t = std::min(first_t, p.lower.t);
   last_t = std::max(last_t, p.upper.t);
-  fast += is_fast;
-  delay_sum_s += delay_s;
+  if (!std::isnan(delay_s)) {
+    ++scored;
+    fast += is_fast;
+    delay_sum_s += delay_s;
+  }
   ++n;
 }
 

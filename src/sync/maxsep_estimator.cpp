@@ -115,13 +115,16 @@ ErrorBound maxsep_error_bound(std::size_t n, double span_s, ServerTime contact,
 }
 
 ErrorBound window_error_bound(const MaxSepWindow& w, const ReferenceFrame& frame,
-                              const DelayStatistics& delays, double confidence) {
+                              const DelayStatistics& delays, double confidence,
+                              double path_asymmetry) {
   const auto model = delays.model();
   const auto delta_lo = delays.min_delay_lower_bound_s(confidence);
   if (!model || !delta_lo || !w.solver.has_solution()) return {};
   const MaxSepSolution& s = w.solver.solution();
-  return maxsep_error_bound(w.n, w.span_s(), frame.time_origin() + Duration(s.contact_time),
-                            s.separation(), *model, *delta_lo, confidence);
+  ErrorBound b = maxsep_error_bound(w.n, w.span_s(), frame.time_origin() + Duration(s.contact_time),
+                                    s.separation(), *model, *delta_lo, confidence);
+  if (b.available) b.offset_ns += path_asymmetry * 1e9 * delays.min_half_rtt_s().value_or(0.0);
+  return b;
 }
 
 // ---- MaxSepEstimator ----------------------------------------------------------------
@@ -129,6 +132,7 @@ ErrorBound window_error_bound(const MaxSepWindow& w, const ReferenceFrame& frame
 std::string MaxSepOptions::validate() const {
   if (!(bound_confidence > 0 && bound_confidence < 1)) return "bound_confidence must lie in (0, 1)";
   if (!(synchronised_bound_ns > 0)) return "synchronised_bound_ns must be > 0";
+  if (!(path_asymmetry >= 0 && path_asymmetry <= 1)) return "path_asymmetry must lie in [0, 1]";
   if (delay_model) {
     if (auto m = delay_model->validate(); !m.empty()) return "delay_model: " + m;
   }
@@ -163,7 +167,7 @@ std::optional<ClockModel> MaxSepEstimator::model() const {
 }
 
 ErrorBound MaxSepEstimator::error_bound() const {
-  return window_error_bound(window_, frame_, delays_, opt_.bound_confidence);
+  return window_error_bound(window_, frame_, delays_, opt_.bound_confidence, opt_.path_asymmetry);
 }
 
 SyncStatus MaxSepEstimator::status() const {

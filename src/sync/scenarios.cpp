@@ -79,6 +79,20 @@ std::vector<NamedScenario> standard_scenarios() {
     v.push_back(s);
   }
   {
+    // The path of the live experiment (issue 3): 10 % loss, and 10 % of the packets of
+    // each direction held 150 ms by a reordering relay.
+    NamedScenario s{"lan-held-packets",
+                    "LAN, 10 % loss, 10 % held 150 ms each way; skew +50 PPM at 100 s",
+                    lan_scenario(1, 300),
+                    10,
+                    {}};
+    s.options.link.loss = 0.10;
+    s.options.link.hold = 0.10;
+    s.options.link.hold_extra_s = 0.15;
+    s.options.clock.skew_changes = {{100, 50e-6}};
+    v.push_back(s);
+  }
+  {
     NamedScenario s{"drift", "thesis: drift 15 us/s^2 from 60 s to 240 s (Fig. 8.7)",
                     thesis_scenario(1, 300), 20, thesis_bank()};
     s.options.clock.drifts = {{60, 240, 15e-6}};

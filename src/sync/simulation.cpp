@@ -65,6 +65,8 @@ std::string LinkScenario::validate() const {
   if (auto m = down.validate(); !m.empty()) return "down: " + m;
   if (!finite(server_turnaround_s) || server_turnaround_s < 0) return "turnaround must be >= 0";
   if (!(loss >= 0 && loss < 1)) return "loss must lie in [0, 1)";
+  if (!(hold >= 0 && hold < 1)) return "hold must lie in [0, 1)";
+  if (!finite(hold_extra_s) || hold_extra_s < 0) return "hold_extra_s must be >= 0";
   for (const auto& l : load_changes) {
     if (!finite(l.at_s) || !(l.scale > 0)) return "load changes need a finite time and scale > 0";
   }
@@ -122,11 +124,21 @@ bool ExchangeSimulator::next(SimulatedExchange* out) {
     // Draw everything for the exchange before deciding on loss, so that a loss
     // probability does not shift the delay sequence of the other exchanges.
     const double up = delay(opt_.link.up, s0);
-    const double s1 = s0 + up;
-    const double s2 = s1 + opt_.link.server_turnaround_s;
+    double s1 = s0 + up;
+    double s2 = s1 + opt_.link.server_turnaround_s;
     const double down = delay(opt_.link.down, s2);
-    const double s3 = s2 + down;
+    double s3 = s2 + down;
     const double u = rng_.uniform();
+    if (opt_.link.hold > 0) {  // drawn only when asked for: other runs keep their sequence
+      const bool hold_up = rng_.uniform() < opt_.link.hold;
+      const bool hold_down = rng_.uniform() < opt_.link.hold;
+      if (hold_up) {
+        s1 += opt_.link.hold_extra_s;
+        s2 += opt_.link.hold_extra_s;
+        s3 += opt_.link.hold_extra_s;
+      }
+      if (hold_down) s3 += opt_.link.hold_extra_s;
+    }
     if (u < opt_.link.loss) {
       ++lost_;
       continue;

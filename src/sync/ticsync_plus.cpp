@@ -17,6 +17,7 @@ std::string TicSyncPlusOptions::validate() const {
   }
   if (!(bound_confidence > 0 && bound_confidence < 1)) return "bound_confidence must lie in (0, 1)";
   if (!(synchronised_bound_ns > 0)) return "synchronised_bound_ns must be > 0";
+  if (!(path_asymmetry >= 0 && path_asymmetry <= 1)) return "path_asymmetry must lie in [0, 1]";
   if (out_of_range_limit < 1) return "out_of_range_limit must be >= 1";
   if (delay_model) {
     if (auto m = delay_model->validate(); !m.empty()) return "delay_model: " + m;
@@ -45,6 +46,7 @@ void TicSyncPlus::reset() {
   had_upset_ = false;
   prior_skew_.reset();
   last_model_.reset();
+  prior_bound_.reset();
 }
 
 void TicSyncPlus::reset_bank() {
@@ -90,7 +92,7 @@ std::optional<double> TicSyncPlus::slope_threshold(std::size_t i, const Threshol
   // (held or retransmitted packets). Its mean delay (each capped at 3 scales) gives
   // (mean - location) / Gamma(1 + 1/k), which reacts sooner to a uniform slow-down.
   double scale = th.delays.scale;
-  if (opt_.window_delay_scaling) {
+  if (opt_.window_delay_scaling && m.scored > 0) {
     const double by_quantile =
         th.delays.scale * std::pow(-std::log1p(-m.fast_fraction()), -1.0 / th.delays.shape);
     const double by_mean = (m.mean_delay_s() - th.delays.location) / th.gamma1;
@@ -175,13 +177,32 @@ SyncEvent TicSyncPlus::detect_upsets(std::int64_t now_t) {
 void TicSyncPlus::restart_after_upset(SyncEvent cause) {
   // Rapid re-initialisation (sec. 8.2.3): after a reset the oscillators still run at
   // the old rates, so keep the previous slope until the new E_0 has either converged
-  // past it or clearly disagrees with it. After a frequency change the old slope is known
-  // wrong: it only bridges the exchange before E_0 has a line of its own.
+  // past it or clearly disagrees with it. After a frequency change the old slope is
+  // known wrong, by about the slope difference that revealed the change: it only
+  // bridges until E_0 has enough exchanges to be judged, with that difference added to
+  // its uncertainty. (The detecting window's own slope is no better a bridge: it often
+  // straddles the upset, and an offset step taken for a frequency change gives it any
+  // slope at all.)
   prior_skew_.reset();
+  prior_until_judged_ = false;
   if (last_model_) {
     prior_skew_ = last_model_->skew;
     prior_skew_bound_ = last_skew_bound_;
-    prior_until_solution_ = cause == SyncEvent::kSkewChange;
+    if (cause == SyncEvent::kSkewChange) {
+      prior_until_judged_ = true;
+      const int i = stats_.last_detector;
+      const auto th = thresholds();
+      if (th && i >= 1 && static_cast<std::size_t>(i) < bank_.size() &&
+          bank_[static_cast<std::size_t>(i)].solver.has_solution() &&
+          bank_[0].solver.has_solution()) {
+        const double diff = std::fabs(bank_[static_cast<std::size_t>(i)].solver.solution().slope -
+                                      bank_[0].solver.solution().slope);
+        const auto th_i = slope_threshold(static_cast<std::size_t>(i), *th);
+        prior_skew_bound_ += diff + th_i.value_or(std::numeric_limits<double>::infinity());
+      } else {
+        prior_skew_bound_ = std::numeric_limits<double>::infinity();
+      }
+    }
   }
   reset_bank();
   had_upset_ = true;
@@ -196,7 +217,7 @@ std::optional<double> TicSyncPlus::skew_bound() const {
                                            opt_.bound_confidence);
 }
 
-ClockModel TicSyncPlus::prior_model() const {
+std::optional<std::pair<ClockModel, ErrorBound>> TicSyncPlus::prior_model() const {
   // The lines of maximum separation for a given slope (Eq. 7.26): pushed apart until
   // they touch the hulls, with the estimate midway, anchored at the latest exchange.
   const double a = *prior_skew_;
@@ -211,7 +232,25 @@ ClockModel TicSyncPlus::prior_model() const {
     beta2 = std::max(beta2, static_cast<double>(p.v) - a * static_cast<double>(p.t - t_a));
   }
   // tau at t_a (relative to the offset origin) is midway between the two lines.
-  return frame_.model_at(t_a, 0.5 * (beta1 + beta2), a);
+  const ClockModel model = frame_.model_at(t_a, 0.5 * (beta1 + beta2), a);
+  // If the true slope were exactly a, the true line would lie between the two lines
+  // (every exchange brackets it), so the midway error is at most half their gap. A slope
+  // error of up to prior_skew_bound_ moves each constraint by that times its distance from
+  // t_a, at most the window's span.
+  const double gap = beta1 - beta2;
+  // No line of this slope passes between all of E_0's bounds: the data contradict the
+  // prior (a frequency change taken for an offset step, say).
+  if (!(gap >= 0)) return std::nullopt;
+  ErrorBound b;
+  const double eps = prior_skew_bound_;
+  if (std::isfinite(gap) && std::isfinite(eps)) {
+    b.available = true;
+    b.confidence = opt_.bound_confidence;
+    b.offset_ns = 0.5 * gap + eps * static_cast<double>(t_a - bank_[0].first_t);
+    b.slope = eps;
+    b.from = b.to = frame_.time_origin() + Duration(t_a);
+  }
+  return std::make_pair(model, b);
 }
 
 UpdateResult TicSyncPlus::update(const Exchange& e) {
@@ -254,15 +293,30 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
   consecutive_out_of_range_ = 0;
   ++stats_.exchanges;
 
+  const std::size_t gated_before = delays_.tail_gated();
   const bool kept = delays_.add(e);
+  const bool held = delays_.tail_gated() > gated_before;
   if (!kept) ++stats_.outliers;
   // Each window counts its "fast" exchanges, so that its thresholds widen when the
   // network slows (window_delay_scaling).
   bool fast = true;
   double delay_s = 0.5e-9 * static_cast<double>(std::max<std::int64_t>(0, e.round_trip().count()));
-  if (const auto w = delays_.model()) {
+  const auto w = delays_.model();
+  if (w && !held) {
     fast = delay_s <= w->location + w->scale;
     delay_s = std::min(delay_s, w->location + 3 * w->scale);
+  } else if (w) {
+    // Beyond the tail gate (a held or retransmitted packet, not a slower network: the
+    // gate follows the median): like the fit, the scaling describes the body of the
+    // delays. Counted, the 20 % of held packets on the live path raised every
+    // threshold by a third.
+    delay_s = std::numeric_limits<double>::quiet_NaN();
+  } else {
+    // Before the first fit there is nothing to score the delay against. Counted as it
+    // is, one held packet (a reply 100 ms late) among the first exchanges would stay in
+    // E_0's mean for good and inflate its thresholds long after (it slowed the detection
+    // of frequency changes 2-3x on the live path).
+    delay_s = std::numeric_limits<double>::quiet_NaN();
   }
   update_bank(*pts, fast, delay_s);
   if (event == SyncEvent::kNone) {
@@ -273,23 +327,45 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
       if (event == SyncEvent::kSmallReset) ++stats_.small_resets;
       restart_after_upset(event);
       restart_client_send_ = e.client_send;
-      for (MaxSepWindow& m : bank_) m.add(*pts, fast, delay_s);
+      // A held exchange (beyond the tail gate) that revealed a frequency change or a small
+      // step would found the new bank on a corridor 100 ms wide; the old line is still
+      // within the small upset at this instant, so it is kept until the next exchange.
+      if (!(held && event != SyncEvent::kReset)) {
+        for (MaxSepWindow& m : bank_) m.add(*pts, fast, delay_s);
+      }
     }
   }
   ++since_upset_;
 
   const MaxSepWindow& e0 = bank_[0];
   const auto bound = skew_bound();
-  if (prior_skew_ && e0.solver.has_solution()) {
-    if (prior_until_solution_) {
+  // E_0's own slope is judged only once it has half of the smallest window, as in the
+  // upset tests (slope_threshold): a handful of exchanges, one of them held, can give
+  // any slope at all while the error model, which assumes modelled delays, calls it good.
+  const bool e0_judged = e0.n >= std::max<std::size_t>(3, opt_.min_window / 2);
+  if (prior_skew_ && e0.solver.has_solution() && e0_judged) {
+    if (prior_until_judged_) {
       prior_skew_.reset();
     } else if (bound) {
       const double disagreement = std::fabs(e0.solver.solution().slope - *prior_skew_);
       if (*bound < disagreement || *bound < prior_skew_bound_) prior_skew_.reset();
     }
   }
+  prior_bound_.reset();
+  std::optional<std::pair<ClockModel, ErrorBound>> prior;
+  if (prior_skew_ && e0.n == 0) {
+    // Only just restarted, without this exchange: the previous line stands, unbounded.
+    prior_bound_ = ErrorBound{};
+    if (event == SyncEvent::kNone && !kept) event = SyncEvent::kOutlier;
+    return {UpdateStatus::kAccepted, event};
+  }
   if (prior_skew_) {
-    last_model_ = prior_model();
+    prior = prior_model();
+    if (!prior) prior_skew_.reset();
+  }
+  if (prior) {
+    last_model_ = prior->first;
+    prior_bound_ = prior->second;
   } else if (e0.solver.has_solution()) {
     last_model_ = midline_model(frame_, e0.solver.solution());
     last_skew_bound_ = bound.value_or(std::numeric_limits<double>::infinity());
@@ -303,7 +379,8 @@ UpdateResult TicSyncPlus::update(const Exchange& e) {
 std::optional<ClockModel> TicSyncPlus::model() const { return last_model_; }
 
 ErrorBound TicSyncPlus::error_bound() const {
-  return window_error_bound(bank_[0], frame_, delays_, opt_.bound_confidence);
+  if (prior_bound_) return *prior_bound_;
+  return window_error_bound(bank_[0], frame_, delays_, opt_.bound_confidence, opt_.path_asymmetry);
 }
 
 SyncStatus TicSyncPlus::status() const {

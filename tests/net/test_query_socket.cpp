@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "chronoscan/net/query_socket.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cn = chronoscan::net;
 namespace cs = chronoscan::sync;
@@ -32,25 +33,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-class TempDir {
+class TempDir : public chronoscan::testing::TempDir {
  public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    std::random_device rd;
-    // Short: socket paths must fit in sockaddr_un (108 bytes).
-    path_ = fs::temp_directory_path() /
-            ("csq-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" +
-             std::to_string(rd() % 100000));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
+  TempDir() : chronoscan::testing::TempDir("csq") {}
 };
 
 // ---- a strict parser for the flat JSON objects the server writes --------------------

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "chronoscan/net/shared_mapping.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cn = chronoscan::net;
 namespace cs = chronoscan::sync;
@@ -30,24 +31,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class TempDir {
+class TempDir : public chronoscan::testing::TempDir {
  public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    std::random_device rd;
-    path_ =
-        fs::temp_directory_path() / ("chronoscan-test-mapping-" + std::to_string(::getpid()) + "-" +
-                                     std::to_string(counter++) + "-" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
+  TempDir() : chronoscan::testing::TempDir("chronoscan-test-mapping") {}
 };
 
 std::string unique_shm_name() {

@@ -16,6 +16,7 @@
 #include "chronoscan/net/clock_source.hpp"
 #include "chronoscan/net/shared_mapping.hpp"
 #include "chronoscan/net/time_client.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cn = chronoscan::net;
 namespace cs = chronoscan::sync;
@@ -23,24 +24,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class TempDir {
+class TempDir : public chronoscan::testing::TempDir {
  public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    std::random_device rd;
-    path_ =
-        fs::temp_directory_path() / ("chronoscan-test-client-" + std::to_string(::getpid()) + "-" +
-                                     std::to_string(counter++) + "-" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
+  TempDir() : chronoscan::testing::TempDir("chronoscan-test-client") {}
 };
 
 /// A mapping from an uptime-like local clock to a realtime-like server clock.

@@ -129,6 +129,32 @@ TEST(TicSyncPlus, SkewChangesOf75And50PpmAreDetected) {
   }
 }
 
+// The live path of issue 3: 10 % loss and 10 % of the packets of each direction held
+// 150 ms by a reordering relay. Held packets must neither slow detection (they once
+// inflated every window's thresholds and doubled the delay) nor found a new bank on a
+// 150 ms corridor (they once gave 0.4 s of error from two exchanges after an upset).
+TEST(TicSyncPlus, HeldPacketsNeitherSlowDetectionNorSpoilRecovery) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    auto o = lan(seed, 300);
+    o.link.loss = 0.10;
+    o.link.hold = 0.10;
+    o.link.hold_extra_s = 0.15;
+    o.clock.skew_changes = {{100, 50e-6}};
+    cs::TicSyncPlus t;
+    const auto r = cs::run_scenario(o, t);
+    EXPECT_EQ(r.false_alarms, 0u) << ctx(seed);
+    ASSERT_EQ(r.upsets.size(), 1u);
+    ASSERT_TRUE(r.upsets[0].detected_after_s.has_value()) << ctx(seed);
+    EXPECT_LE(*r.upsets[0].detected_after_s, 15.0) << ctx(seed);
+    // Before the change and after its detection (measured: at most 360 us).
+    EXPECT_LT(cs::summarize(r.trace, 10, 100).max_abs_ns, 200e3) << ctx(seed);
+    const double after = 100 + *r.upsets[0].detected_after_s;
+    const auto s = cs::summarize(r.trace, after, 300);
+    EXPECT_LT(s.max_abs_ns, 1e6) << ctx(seed);
+    EXPECT_GE(s.coverage, 0.95) << ctx(seed);
+  }
+}
+
 TEST(TicSyncPlus, ConstantDriftIsTrackedPiecewise) {
   // Figure 8.7: 15 us/s^2 of drift for three minutes.
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {

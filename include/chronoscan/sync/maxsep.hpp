@@ -109,22 +109,26 @@ struct MaxSepWindow {
   std::size_t n = 0;         ///< exchanges in the window
   std::int64_t first_t = 0;  ///< earliest relative server time in the window (a t1)
   std::int64_t last_t = 0;   ///< latest relative server time in the window (a t2)
-  std::size_t fast = 0;      ///< exchanges whose delay was below the reference (see add)
-  double delay_sum_s = 0;    ///< sum of the (capped) delays passed to add, seconds
+  std::size_t scored = 0;    ///< exchanges whose delay was scored (see add)
+  std::size_t fast = 0;      ///< scored exchanges whose delay was below the reference
+  double delay_sum_s = 0;    ///< sum of the (capped) scored delays, seconds
 
   explicit MaxSepWindow(std::size_t hull_capacity = 64) : solver(hull_capacity) {}
   /// Adds an exchange's bound points; `fast` says its delay was at or below a reference
   /// level of the delay model (TICSync+ uses location + scale: a fraction 1 - 1/e of the
-  /// delays of a network that behaves as modelled).
+  /// delays of a network that behaves as modelled). A NaN `delay_s` means the exchange
+  /// could not be scored (no delay model yet): it then counts in neither the mean delay
+  /// nor the fast fraction.
   void add(const ReferenceFrame::Points& p, bool fast = true, double delay_s = 0);
   void clear();
   /// Server time covered, seconds.
   double span_s() const { return 1e-9 * static_cast<double>(last_t - first_t); }
-  /// Mean of the delays passed to add, seconds.
-  double mean_delay_s() const { return n ? delay_sum_s / static_cast<double>(n) : 0.0; }
-  /// The fraction of fast exchanges, with a continuity correction: (fast + 1/2) / (n + 1).
+  /// Mean of the scored delays, seconds (0 if none).
+  double mean_delay_s() const { return scored ? delay_sum_s / static_cast<double>(scored) : 0.0; }
+  /// The fraction of fast exchanges among the scored, with a continuity correction:
+  /// (fast + 1/2) / (scored + 1).
   double fast_fraction() const {
-    return (static_cast<double>(fast) + 0.5) / (static_cast<double>(n) + 1.0);
+    return (static_cast<double>(fast) + 0.5) / (static_cast<double>(scored) + 1.0);
   }
 };
 

@@ -42,6 +42,8 @@ class DelayStatistics {
   /// Samples before the fitted location is trusted for min_delay_lower_bound_s.
   static constexpr std::size_t trusted_samples = 100;
   std::size_t outliers() const { return fitter_.outliers() + tail_gated_; }
+  /// Delays beyond the tail gate (far beyond the running median: held packets).
+  std::size_t tail_gated() const { return tail_gated_; }
 
   static OnlineWeibullOptions default_options();
 
@@ -72,14 +74,23 @@ ErrorBound maxsep_error_bound(std::size_t n, double span_s, ServerTime contact,
                               double separation_ns, const WeibullParams& delays,
                               double min_delay_lower_s, double confidence);
 
-/// maxsep_error_bound for a window, with the delay model and delta bound of `delays`.
+/// Allowance for unequal minimum delays of the two directions, as a fraction of the
+/// smallest half round trip. No two-way method can see such an asymmetry: it biases the
+/// midline by half of it (sec. 6.8.4 assumes symmetry). Measured on loopback through the
+/// impairment proxy, the bias was 4-6 % of the minimum one-way delay (docs/results.md).
+inline constexpr double kDefaultPathAsymmetry = 0.10;
+
+/// maxsep_error_bound for a window, with the delay model and delta bound of `delays`,
+/// widened by `path_asymmetry` times the smallest half round trip.
 ErrorBound window_error_bound(const MaxSepWindow& w, const ReferenceFrame& frame,
-                              const DelayStatistics& delays, double confidence);
+                              const DelayStatistics& delays, double confidence,
+                              double path_asymmetry = kDefaultPathAsymmetry);
 
 struct MaxSepOptions {
-  double bound_confidence = 0.95;            ///< confidence of the reported error bound
-  double synchronised_bound_ns = 1e6;        ///< status is synchronised below this bound, ns
-  std::optional<WeibullParams> delay_model;  ///< known delay model instead of learning it
+  double bound_confidence = 0.95;                 ///< confidence of the reported error bound
+  double path_asymmetry = kDefaultPathAsymmetry;  ///< see kDefaultPathAsymmetry
+  double synchronised_bound_ns = 1e6;             ///< status is synchronised below this bound, ns
+  std::optional<WeibullParams> delay_model;       ///< known delay model instead of learning it
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
   std::size_t hull_capacity = 64;  ///< vertices reserved per hull
   std::string validate() const;

@@ -58,6 +58,8 @@ struct LinkScenario {
   DelayModel down;                     ///< server -> client (response)
   double server_turnaround_s = 20e-6;  ///< t2 - t1 in true time, seconds
   double loss = 0;                     ///< probability an exchange is lost, [0, 1)
+  double hold = 0;                     ///< probability a packet is held (each direction), [0, 1)
+  double hold_extra_s = 0.15;          ///< extra delay of a held packet (a reordering relay), s
   struct LoadChange {
     double at_s;   ///< from this true time on ...
     double scale;  ///< ... the Weibull scales of both directions are multiplied by this

@@ -22,6 +22,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "chronoscan/sync/estimator.hpp"
@@ -32,12 +33,13 @@
 namespace chronoscan::sync {
 
 struct TicSyncPlusOptions {
-  std::size_t bank_size = 6;                 ///< S, estimators besides E_0 (Algorithm 3)
-  std::size_t min_window = 20;               ///< w, exchanges in E_1's window
-  double detection_confidence = 0.99;        ///< confidence of the upset tests (Algorithms 5, 6)
-  double bound_confidence = 0.95;            ///< confidence of the reported error bound
-  double synchronised_bound_ns = 1e6;        ///< status is synchronised below this bound, ns
-  std::optional<WeibullParams> delay_model;  ///< known delay model instead of learning it
+  std::size_t bank_size = 6;           ///< S, estimators besides E_0 (Algorithm 3)
+  std::size_t min_window = 20;         ///< w, exchanges in E_1's window
+  double detection_confidence = 0.99;  ///< confidence of the upset tests (Algorithms 5, 6)
+  double bound_confidence = 0.95;      ///< confidence of the reported error bound
+  double path_asymmetry = kDefaultPathAsymmetry;  ///< bound allowance, see maxsep_estimator.hpp
+  double synchronised_bound_ns = 1e6;             ///< status is synchronised below this bound, ns
+  std::optional<WeibullParams> delay_model;       ///< known delay model instead of learning it
   OnlineWeibullOptions delay_fit = DelayStatistics::default_options();
   bool window_delay_scaling = true;    ///< raise each window's thresholds to its own mean
                                        ///< delay (off: the thesis's single delay model)
@@ -104,7 +106,10 @@ class TicSyncPlus final : public ClockEstimator {
   SyncEvent detect_upsets(std::int64_t now_t);  // Algorithms 5 and 6
   void restart_after_upset(SyncEvent cause);
   std::optional<double> skew_bound() const;  // E_0's slope bound at bound_confidence
-  ClockModel prior_model() const;
+  // The model with the prior slope, and its bound: hard for the offset given the slope,
+  // widened by the prior slope's bound over the window and beyond; nullopt if no line of
+  // the prior slope fits E_0's data.
+  std::optional<std::pair<ClockModel, ErrorBound>> prior_model() const;
 
   TicSyncPlusOptions opt_;
   std::vector<MaxSepWindow> bank_;  // E_0 .. E_S
@@ -119,9 +124,10 @@ class TicSyncPlus final : public ClockEstimator {
   // better than it (its bound below the prior's) or disagrees with it beyond its bound.
   std::optional<double> prior_skew_;
   double prior_skew_bound_ = 0;
-  bool prior_until_solution_ = false;
+  bool prior_until_judged_ = false;  // drop the prior once E_0 can be judged
   double last_skew_bound_ = std::numeric_limits<double>::infinity();
   std::optional<ClockModel> last_model_;
+  std::optional<ErrorBound> prior_bound_;  // set while last_model_ uses the prior slope
 };
 
 }  // namespace chronoscan::sync
