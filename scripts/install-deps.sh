@@ -8,6 +8,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev     # tests and benchmarks
   libcli11-dev nlohmann-json3-dev libfmt-dev     # the CLI
   libssl-dev iproute2                            # HMAC-SHA256 (libcrypto), network namespaces
+  libeigen3-dev libnanoflann-dev libpng-dev      # point clouds: linear algebra, kd-tree, PNG
   clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
 )
 

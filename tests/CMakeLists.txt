@@ -19,6 +19,7 @@ chronoscan_module_tests(common)
 if(TARGET chronoscan_net)
   chronoscan_module_tests(net)
 endif()
+chronoscan_module_tests(cloud)
 if(TARGET chronoscan-tests-common)
   # The CLI's SVG plot writer has no library of its own; its tests live with common's.
   target_sources(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps/chronoscan/svg_plot.cpp)
@@ -49,5 +50,8 @@ if(TARGET chronoscan AND TARGET chronoscan_net)
                         DEPS chronoscan::net GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(chronoscan-tests-live PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
   add_dependencies(chronoscan-tests-live chronoscan)
-  gtest_discover_tests(chronoscan-tests-live DISCOVERY_TIMEOUT 60 PROPERTIES LABELS live TIMEOUT 300)
+  # One at a time: they measure timing, and TwoThousandClients beside ImpairedPathExperiment
+  # loaded both cores enough to blur the path's delays (a frequency change went undetected).
+  gtest_discover_tests(chronoscan-tests-live DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS live TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
