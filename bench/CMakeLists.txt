@@ -1,3 +1,5 @@
 find_package(benchmark REQUIRED)
 chronoscan_executable(chronoscan-bench SOURCES bench_sync.cpp
                       DEPS chronoscan::sync benchmark::benchmark)
+chronoscan_executable(chronoscan-bench-cloud SOURCES bench_cloud.cpp
+                      DEPS chronoscan::cloud benchmark::benchmark)

@@ -10,6 +10,7 @@ JOBS=${JOBS:-$(nproc)}
 case "${1:-}" in
   demo)
     bash scripts/install-deps.sh
+    bash data/fetch.sh                   # real scanned geometry, from Debian's archive
     cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
     cmake --build build -j"$JOBS" --target chronoscan
     build/bin/chronoscan demo

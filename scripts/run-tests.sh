@@ -14,6 +14,9 @@ step "format check (clang-format)"
 mapfile -t files < <(git ls-files '*.cpp' '*.hpp' 2>/dev/null || find include src apps tests bench fuzz -name '*.[ch]pp')
 clang-format --dry-run --Werror "${files[@]}"
 
+step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl)"
+bash data/fetch.sh
+
 step "release build"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j"$JOBS"

@@ -15,3 +15,12 @@ if(CHRONOSCAN_NET_SOURCES)
                      DEPS chronoscan::sync chronoscan::common
                      PRIVATE_DEPS OpenSSL::Crypto Threads::Threads)
 endif()
+
+# Point clouds and surface reconstruction (thesis ch. 2): Eigen in the public headers,
+# nanoflann's kd-tree inside.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nanoflann REQUIRED)
+file(GLOB CHRONOSCAN_CLOUD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cloud/*.cpp)
+chronoscan_library(cloud SOURCES ${CHRONOSCAN_CLOUD_SOURCES}
+                   DEPS Eigen3::Eigen chronoscan::common
+                   PRIVATE_DEPS nanoflann::nanoflann Threads::Threads)

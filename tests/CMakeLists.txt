@@ -30,7 +30,7 @@ endif()
 if(TARGET chronoscan)
   find_package(nlohmann_json REQUIRED)
   chronoscan_executable(chronoscan-tests-cli SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.cpp
-                        DEPS GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+                        DEPS chronoscan::cloud GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(chronoscan-tests-cli PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
   add_dependencies(chronoscan-tests-cli chronoscan)
   gtest_discover_tests(chronoscan-tests-cli DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)

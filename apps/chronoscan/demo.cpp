@@ -1,5 +1,6 @@
 // `chronoscan demo`: the whole system on built-in data, written to ./chronoscan-demo/.
-// Stage 1 (this issue): clock synchronisation with TICSync+ against its peers.
+// Stage 1: clock synchronisation with TICSync+ against its peers. Stage 2: the time
+// service live on loopback. Stage 3: surface reconstruction of the Stanford bunny.
 #include "demo.hpp"
 
 #include <fmt/core.h>
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "chronoscan/cloud/io.hpp"
 #include "chronoscan/common/atomic_file.hpp"
 #include "chronoscan/sync/estimators.hpp"
 #include "chronoscan/sync/evaluation.hpp"
@@ -20,7 +22,9 @@
 #include "chronoscan/sync/simulation.hpp"
 #include "chronoscan/sync/ticsync_plus.hpp"
 #include "cli_util.hpp"
+#include "cloud_evaluation.hpp"
 #include "live_experiment.hpp"
+#include "mesh_render.hpp"
 #include "svg_plot.hpp"
 
 namespace chronoscan::cli {
@@ -34,6 +38,7 @@ struct DemoArgs {
   std::string out = "chronoscan-demo";
   std::uint64_t seed = 7;
   double live_seconds = 20;
+  std::string bunny = "data/cache/real/bunny00.off";  // from data/fetch.sh
 };
 
 // Two clocks on a robot LAN: the client runs 60 PPM fast and 250 ms ahead; NTP steps it
@@ -395,11 +400,42 @@ void run_live_stage(const DemoArgs& a, common::StagedDirectory& dir, json& summa
        r.chrony.abs_error_at_10s ? json(*r.chrony.abs_error_at_10s / 1e3) : json(nullptr)}};
 }
 
+// Stage 3: the bunny (real scanned geometry, CGAL's data from Debian) seen by six
+// simulated range sensors with noise of 0.25 % of its size, reconstructed with the
+// thesis's pipeline; the mesh, a picture and the scores against the true surface.
+bool run_cloud_stage(const DemoArgs& a, common::StagedDirectory& dir, json& summary) {
+  fmt::print("\n== Stage 3: surface reconstruction (thesis ch. 2) ==\n");
+  namespace cc = chronoscan::cloud;
+  cc::TriangleMesh truth;
+  try {
+    truth = cc::read_mesh(a.bunny);
+  } catch (const cc::CloudIoError& e) {
+    fmt::print("skipped: {} (data/fetch.sh downloads it from Debian's libcgal-demo)\n", e.what());
+    summary["cloud"] = {{"skipped", e.what()}};
+    return false;
+  }
+  fmt::print("{}: {} vertices, {} triangles; 6 simulated views, noise 0.25 % of the diagonal\n",
+             a.bunny, truth.vertex_count(), truth.triangle_count());
+  CloudEvalOptions o;
+  o.noise = {0.0025};
+  o.seed = a.seed;
+  auto rows = evaluate_reconstruction(
+      truth, o, [](const std::string& s) { std::fprintf(stderr, "chronoscan: %s\n", s.c_str()); });
+  print_eval_rows(rows);
+  cc::write_mesh_ply(dir.path("cloud_bunny_mesh.ply"), rows[0].mesh);
+  RenderOptions ro;
+  ro.view_dir = cc::Vec3(-0.2, -0.15, -1);  // the bunny faces +z in its file
+  common::write_file_atomically(dir.path("cloud_bunny.png"), render_mesh_png(rows[0].mesh, ro));
+  summary["cloud"] = {{"mesh", a.bunny}, {"results", eval_rows_json(rows)}};
+  return true;
+}
+
 void run_demo(const DemoArgs& a) {
   common::StagedDirectory dir(a.out);
   json summary;
   run_sync_stage(a, dir, summary);
   if (a.live_seconds > 0) run_live_stage(a, dir, summary);
+  const bool cloud = !a.bunny.empty() && run_cloud_stage(a, dir, summary);
   common::write_file_atomically(dir.path("summary.json"), summary.dump(2) + "\n");
   common::write_file_atomically(
       dir.path("README.md"),
@@ -416,12 +452,16 @@ void run_demo(const DemoArgs& a) {
       "- `live/` - logs of the server, impairment proxy, clients (exchanges, estimates with truth) "
       "and chronyd\n"
       "- `live_error.svg` - error against truth of both clients, and of chronyd -x on the same "
-      "path\n");
+      "path\n\n"
+      "Stage 3, surface reconstruction (thesis chapter 2):\n\n"
+      "- `cloud_bunny_mesh.ply` - the bunny reconstructed from six noisy simulated scans\n"
+      "- `cloud_bunny.png` - a picture of it (back faces blue: there should be none)\n");
   dir.commit();
   fmt::print(
       "\nWrote {}/: summary.json, sync_corridor.svg, sync_error.svg, sync_exchanges.csv, "
-      "sync_truth.csv, sync_ticsync_estimates.csv{}\n",
-      a.out, a.live_seconds > 0 ? ", live_error.svg, live/" : "");
+      "sync_truth.csv, sync_ticsync_estimates.csv{}{}\n",
+      a.out, a.live_seconds > 0 ? ", live_error.svg, live/" : "",
+      cloud ? ", cloud_bunny_mesh.ply, cloud_bunny.png" : "");
 }
 
 }  // namespace
@@ -434,6 +474,10 @@ void add_demo_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed of the simulated data")->capture_default_str();
   c->add_option("--live-seconds", a->live_seconds, "length of the live network stage (0 = skip it)")
+      ->capture_default_str();
+  c->add_option("--bunny", a->bunny,
+                "ground-truth mesh for the reconstruction stage ('' = skip it; data/fetch.sh "
+                "downloads the default)")
       ->capture_default_str();
   c->footer("Example:\n  chronoscan demo            # writes ./chronoscan-demo/");
   c->callback([a] { run_demo(*a); });

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "cli_util.hpp"
+#include "cloud_commands.hpp"
 #include "demo.hpp"
 #include "impair_command.hpp"
 #include "net_commands.hpp"
@@ -27,11 +28,14 @@ int main(int argc, char** argv) {
       "  chronoscan sync replay exchanges.csv --estimator ticsync+ --out estimates.csv\n"
       "  chronoscan sync bounds --weibull-k 2.52 --weibull-lambda 0.00035 --rate 5 --confidence "
       "0.95\n"
+      "  chronoscan cloud normals scan.ply -o normals.ply --adaptive --orient mst+viewpoints\n"
+      "  chronoscan cloud mesh scan.ply -o mesh.ply --png mesh.png\n"
       "Run 'chronoscan <command> --help' for more.");
   chronoscan::cli::add_sync_commands(app);
   CLI::App* sync = app.get_subcommand("sync");
   chronoscan::cli::add_net_commands(*sync);
   chronoscan::cli::add_impair_command(*sync);
+  chronoscan::cli::add_cloud_commands(app);
   chronoscan::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);

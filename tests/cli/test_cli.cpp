@@ -2,12 +2,18 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
+
+#include "chronoscan/cloud/io.hpp"
+#include "chronoscan/cloud/mesh.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -190,4 +196,80 @@ TEST_F(Cli, DemoReplacesItsOutputDirectory) {
   EXPECT_EQ(s["sync"]["ticsync_plus_false_alarms"], 0);
   for (const auto& d : s["sync"]["ticsync_plus_detections"])
     EXPECT_TRUE(d["detected_after_s"].is_number());
+}
+
+// ---- chronoscan cloud ----------------------------------------------------------------
+
+namespace {
+
+// A noisy unit sphere as ASCII PLY with one sensor position (vx, vy, vz) per point, as a
+// scanner that circles it would record them.
+void write_sphere_ply(const fs::path& path, int n, double noise, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  std::ofstream out(path);
+  out << "ply\nformat ascii 1.0\nelement vertex " << n
+      << "\nproperty double x\nproperty double y\nproperty double z\n"
+         "property float vx\nproperty float vy\nproperty float vz\nend_header\n";
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - 2 * (i + 0.5) / n, r = std::sqrt(1 - z * z), a = golden * i;
+    const double x = r * std::cos(a), y = r * std::sin(a);
+    out << x + noise * g(rng) << ' ' << y + noise * g(rng) << ' ' << z + noise * g(rng) << ' '
+        << 3 * x << ' ' << 3 * y << ' ' << 3 * z << '\n';
+  }
+}
+
+}  // namespace
+
+TEST_F(Cli, CloudNormalsMeshCompareOnANoisySphere) {
+  const std::uint64_t seed = 11;
+  write_sphere_ply(dir_ / "sphere.ply", 20000, 0.002, seed);
+  auto r = run("cloud info sphere.ply --json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json info = json::parse(r.out.substr(r.out.find('{')));
+  EXPECT_EQ(info["points"], 20000);
+  EXPECT_EQ(info["viewpoints"], true);
+
+  r = run("cloud normals sphere.ply -o n.ply --orient mst+viewpoints --json n.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto cloud = chronoscan::cloud::read_point_cloud((dir_ / "n.ply").string());
+  ASSERT_EQ(cloud.size(), 20000u);
+  ASSERT_TRUE(cloud.has_normals());
+  std::size_t outward = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    outward += cloud.normals[i].dot(cloud.points[i]) > 0;
+  EXPECT_EQ(outward, cloud.size()) << "seed " << seed;
+
+  r = run("cloud mesh sphere.ply -o m.ply --png m.png --json m.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto mesh = chronoscan::cloud::read_mesh((dir_ / "m.ply").string());
+  const auto topo = chronoscan::cloud::mesh_topology(mesh);
+  EXPECT_GT(topo.triangles, 1000u);
+  EXPECT_EQ(topo.duplicate_vertices, 0u);
+  double worst = 0;
+  for (const auto& v : mesh.vertices) worst = std::max(worst, std::fabs(v.norm() - 1));
+  EXPECT_LT(worst, 0.02) << "seed " << seed;
+  EXPECT_EQ(slurp(dir_ / "m.png").substr(1, 3), "PNG");
+
+  r = run("cloud compare m.ply --reference n.ply --json c.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json c = json::parse(slurp(dir_ / "c.json"));
+  EXPECT_LT(c["chamfer_mean"].get<double>(), 0.01) << c.dump();
+}
+
+TEST_F(Cli, CloudBadInputFailsWithTheFileAndWritesNothing) {
+  std::ofstream(dir_ / "bad.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex 100\n"
+                                     "property float x\nproperty float y\nproperty float z\n"
+                                     "end_header\nshort";
+  std::ofstream(dir_ / "empty.xyz") << "";
+  for (const char* cmd : {"cloud normals bad.ply -o out.ply", "cloud mesh bad.ply -o out.ply",
+                          "cloud normals empty.xyz -o out.ply", "cloud info missing.pcd",
+                          "cloud normals bad.ply -o out.ply --orient sideways"}) {
+    const auto r = run(cmd, dir_);
+    EXPECT_NE(r.status, 0) << cmd << "\n" << r.out;
+    EXPECT_NE(r.out.find("error"), std::string::npos) << cmd << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out.ply")) << cmd;
+  }
+  EXPECT_NE(run("cloud normals bad.ply -o out.ply", dir_).out.find("bad.ply"), std::string::npos);
 }

@@ -161,11 +161,13 @@ class Live : public ::testing::Test {
 
 // The impaired path (Weibull 2.52 / 350 us over 0.5 ms, 10 % loss, 5 % duplicates,
 // 10 % reordering), one steady client (100 PPM, 250 ms) and one stepped by +-8 ms,
-// +-500 ms and changing frequency by 50 PPM; chronyd alongside when installed.
+// +-500 ms and changing frequency by 50 PPM; chronyd alongside when installed. The
+// frequency change at 30 s has 40 s before the first step: under the sanitizers, with the
+// machine loaded, 32 s was once not enough (release builds take 7-13 s).
 TEST_F(Live, ImpairedPathExperiment) {
   const fs::path out = dir_ / "exp";
-  ASSERT_EQ(run("sync experiment --duration 88 --upset-spacing 8 --out '" + out.string() + "' > '" +
-                (dir_ / "experiment.log").string() + "' 2>&1"),
+  ASSERT_EQ(run("sync experiment --duration 106 --upset-spacing 10 --out '" + out.string() +
+                "' > '" + (dir_ / "experiment.log").string() + "' 2>&1"),
             0)
       << slurp(dir_ / "experiment.log");
   const json r = json::parse(slurp(out / "results.json"));

@@ -1,0 +1,228 @@
+#include "cloud_evaluation.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "chronoscan/cloud/io.hpp"
+#include "chronoscan/cloud/kdtree.hpp"
+#include "chronoscan/cloud/reconstruction.hpp"
+#include "chronoscan/cloud/simulated_scan.hpp"
+#include "chronoscan/cloud/surface_metrics.hpp"
+#include "chronoscan/common/atomic_file.hpp"
+#include "cli_util.hpp"
+
+namespace chronoscan::cli {
+
+namespace cc = chronoscan::cloud;
+using nlohmann::json;
+
+namespace {
+
+double consistent_fraction(const std::vector<cc::Vec3>& n, const std::vector<cc::Vec3>& truth) {
+  std::size_t ok = 0;
+  for (std::size_t i = 0; i < n.size(); ++i) ok += n[i].dot(truth[i]) > 0;
+  return n.empty() ? 0.0 : static_cast<double>(ok) / static_cast<double>(n.size());
+}
+
+std::size_t far_vertices(const cc::TriangleMesh& mesh, const cc::KdTree& samples, double limit) {
+  std::size_t far = 0;
+  for (const auto& v : mesh.vertices) {
+    double d2 = 0;
+    samples.nearest(v, &d2);
+    far += std::sqrt(d2) > limit;
+  }
+  return far;
+}
+
+}  // namespace
+
+std::vector<CloudEvalRow> evaluate_reconstruction(
+    const cc::TriangleMesh& truth, const CloudEvalOptions& o,
+    const std::function<void(const std::string&)>& progress) {
+  auto say = [&](const std::string& s) {
+    if (progress) progress(s);
+  };
+  const double diag = cc::bounding_box(truth.vertices).diagonal();
+  const auto views = cc::axis_viewpoints(truth);
+  std::vector<cc::Vec3> truth_normals;
+  const auto truth_samples = cc::sample_surface(truth, o.samples, o.seed + 99, &truth_normals);
+  std::vector<CloudEvalRow> rows;
+  for (double noise : o.noise) {
+    const auto t0 = std::chrono::steady_clock::now();
+    CloudEvalRow row;
+    row.noise = noise;
+    say(fmt::format("noise {:.2f} % of the diagonal: simulating {} views", 100 * noise,
+                    views.size()));
+    cc::ScanSimulationOptions so;
+    so.noise_sigma = noise * diag;
+    so.seed = o.seed;
+    const auto scan = cc::simulate_vertex_scan(truth, views, so);
+    row.samples = scan.cloud.size();
+    row.unseen = scan.unseen;
+    // Normals once; each orientation on a copy.
+    cc::NormalOptions no;
+    no.k = o.k;
+    no.threads = o.threads;
+    const cc::KdTree tree(scan.cloud.points);
+    say("tangent planes");
+    const auto planes = cc::estimate_tangent_planes(scan.cloud.points, tree, no);
+    std::vector<double> err;
+    err.reserve(planes.normals.size());
+    for (std::size_t i = 0; i < planes.normals.size(); ++i) {
+      const double c = std::min(1.0, std::fabs(planes.normals[i].dot(scan.true_normals[i])));
+      err.push_back(std::acos(c) * 180.0 / M_PI);
+    }
+    std::nth_element(err.begin(), err.begin() + static_cast<std::ptrdiff_t>(err.size() / 2),
+                     err.end());
+    row.normal_error_median_deg = err.empty() ? 0.0 : err[err.size() / 2];
+    auto orient = [&](cc::OrientMode mode) {
+      auto n = planes.normals;
+      cc::OrientOptions oo;
+      oo.mode = mode;
+      oo.threads = o.threads;
+      cc::orient_normals(planes.centres, &n, scan.cloud.viewpoints, oo);
+      return n;
+    };
+    say("orientation: viewpoint, mst, mst+viewpoints");
+    row.consistent_viewpoint =
+        consistent_fraction(orient(cc::OrientMode::kViewpoint), scan.true_normals);
+    row.consistent_mst = consistent_fraction(orient(cc::OrientMode::kMst), scan.true_normals);
+    const auto best = orient(cc::OrientMode::kMstViewpoints);
+    row.consistent_mst_viewpoints = consistent_fraction(best, scan.true_normals);
+    // Mesh from the oriented tangent planes.
+    say("meshing");
+    cc::PointCloud oriented;
+    oriented.points = planes.centres;
+    oriented.normals = best;
+    cc::ReconstructionOptions ro;
+    ro.use_input_normals = true;
+    ro.marching_cubes.threads = o.threads;
+    const cc::KdTree centre_tree(planes.centres);
+    const auto dn =
+        cc::estimate_density_noise(planes.centres, best, scan.cloud.points, centre_tree);
+    row.rho = dn.rho;
+    row.delta = dn.delta;
+    // The same band for both runs, wide enough for spurious surface to show when the
+    // cut-off is off; with it on the field itself ends at rho + delta.
+    ro.marching_cubes.band = 3 * (dn.rho + dn.delta);
+    ro.sdf.rho = dn.rho;
+    ro.sdf.delta = dn.delta;
+    auto r = cc::reconstruct_surface(oriented, ro);
+    row.voxel = r.marching_cubes.voxel;
+    const auto topo = cc::mesh_topology(r.mesh);
+    row.mesh_vertices = topo.vertices;
+    row.mesh_triangles = topo.triangles;
+    row.mesh_components = topo.components;
+    // Farther than rho + delta (plus a cell, the marching-cubes resolution) from every sample.
+    const double limit = dn.rho + dn.delta + row.voxel;
+    row.far_vertices_cutoff = far_vertices(r.mesh, tree, limit);
+    if (!r.mesh.triangles.empty()) {
+      std::vector<cc::Vec3> mn;
+      const auto ms = cc::sample_surface(r.mesh, o.samples, o.seed + 7, &mn);
+      const auto cmp = cc::compare_surfaces(ms, mn, truth_samples, truth_normals);
+      row.chamfer_mean = cmp.chamfer_mean / diag;
+      row.hausdorff = cmp.hausdorff / diag;
+    }
+    if (o.honeycomb) {
+      say("meshing without the rho + delta cut-off");
+      ro.sdf.cutoff = false;
+      const auto r2 = cc::reconstruct_surface(oriented, ro);
+      row.far_vertices_no_cutoff = far_vertices(r2.mesh, tree, limit);
+    }
+    row.mesh = std::move(r.mesh);
+    row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+json eval_rows_json(const std::vector<CloudEvalRow>& rows) {
+  json out = json::array();
+  for (const auto& r : rows) {
+    out.push_back({{"noise_fraction_of_diagonal", r.noise},
+                   {"samples", r.samples},
+                   {"unseen_vertices", r.unseen},
+                   {"normal_error_median_deg", r.normal_error_median_deg},
+                   {"consistent_viewpoint_only", r.consistent_viewpoint},
+                   {"consistent_mst", r.consistent_mst},
+                   {"consistent_mst_viewpoints", r.consistent_mst_viewpoints},
+                   {"chamfer_mean_diagonals", r.chamfer_mean},
+                   {"hausdorff_diagonals", r.hausdorff},
+                   {"mesh_vertices", r.mesh_vertices},
+                   {"mesh_triangles", r.mesh_triangles},
+                   {"mesh_components", r.mesh_components},
+                   {"vertices_beyond_rho_delta_cutoff_on", r.far_vertices_cutoff},
+                   {"vertices_beyond_rho_delta_cutoff_off", r.far_vertices_no_cutoff},
+                   {"rho", r.rho},
+                   {"delta", r.delta},
+                   {"voxel", r.voxel},
+                   {"seconds", r.seconds}});
+  }
+  return out;
+}
+
+void print_eval_rows(const std::vector<CloudEvalRow>& rows) {
+  fmt::print("{:>7} {:>7} {:>9} {:>9} {:>9} {:>10} {:>11} {:>11} {:>8} {:>9} {:>9}\n", "noise%",
+             "samples", "normal°", "view-only", "mst", "mst+views", "chamfer/d", "hausdorff/d",
+             "comps", "far(on)", "far(off)");
+  for (const auto& r : rows) {
+    fmt::print(
+        "{:>7.2f} {:>7} {:>9.2f} {:>9.4f} {:>9.4f} {:>10.4f} {:>11.2e} {:>11.2e} {:>8} {:>9} "
+        "{:>9}\n",
+        100 * r.noise, r.samples, r.normal_error_median_deg, r.consistent_viewpoint,
+        r.consistent_mst, r.consistent_mst_viewpoints, r.chamfer_mean, r.hausdorff,
+        r.mesh_components, r.far_vertices_cutoff, r.far_vertices_no_cutoff);
+  }
+  fmt::print(
+      "(normal° = median unsigned angle to the true normal; view-only / mst / mst+views = "
+      "fraction oriented like the true outward normal; distances in bbox diagonals; far = "
+      "mesh vertices farther than rho + delta + one cell from every sample, with the cut-off on / "
+      "off)\n");
+}
+
+namespace {
+struct EvalArgs {
+  std::string mesh = "data/cache/real/bunny00.off";
+  std::string noise = "0,0.0025,0.005";
+  std::string json_path;
+  CloudEvalOptions o;
+};
+}  // namespace
+
+void add_cloud_evaluate_command(CLI::App& cloud) {
+  auto a = std::make_shared<EvalArgs>();
+  auto* c = cloud.add_subcommand(
+      "evaluate", "Reconstruction against ground truth: simulated 6-view scans of a known mesh");
+  c->add_option("--mesh", a->mesh, "ground-truth mesh (OFF or PLY)");
+  c->add_option("--noise", a->noise, "noise levels, fractions of the bbox diagonal");
+  c->add_option("--k", a->o.k, "plane-fit neighbours");
+  c->add_option("--seed", a->o.seed, "noise seed");
+  c->add_option("--samples", a->o.samples, "surface samples for the distances");
+  c->add_option("--threads", a->o.threads, "threads (0 = all cores)");
+  c->add_option("--json", a->json_path, "write the results as JSON");
+  c->footer(
+      "Example (after data/fetch.sh):\n"
+      "  chronoscan cloud evaluate --mesh data/cache/real/bunny00.off --json bunny_eval.json");
+  c->callback([a] {
+    cc::TriangleMesh truth;
+    try {
+      truth = cc::read_mesh(a->mesh);
+    } catch (const cc::CloudIoError& e) {
+      throw Error(std::string(e.what()) + " (run data/fetch.sh to get the real data)");
+    }
+    if (truth.triangles.empty()) throw Error(a->mesh + ": no triangles");
+    a->o.noise = parse_number_list(a->noise, "--noise");
+    const auto rows = evaluate_reconstruction(truth, a->o, [](const std::string& s) {
+      std::fprintf(stderr, "chronoscan: %s\n", s.c_str());
+    });
+    print_eval_rows(rows);
+    if (!a->json_path.empty())
+      common::write_file_atomically(a->json_path, eval_rows_json(rows).dump(2) + "\n");
+  });
+}
+
+}  // namespace chronoscan::cli

@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# Fetches the real point clouds and meshes used to check chronoscan::cloud's readers, from
+# Debian's archive only (see data/README.md for what each file is and its licence):
+#
+#   bash data/fetch.sh            # into data/cache/ (or $CHRONOSCAN_DATA_DIR)
+#
+# apt-get download libcgal-demo python3-pcl, dpkg -x, then the files are copied to
+# <cache>/real/ under stable names and checked against the sha256 sums below. Idempotent:
+# files already present with the right sum are kept and nothing is downloaded. Works as
+# root or not (as root, a missing package list is fetched with apt-get update). Exits
+# non-zero with a message on any failure.
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")" && pwd)
+cache=${CHRONOSCAN_DATA_DIR:-$here/cache}
+real=$cache/real
+
+# name|package|path in the package (a path after '!' is a member of that tarball)|sha256
+files=(
+  "bunny00.off|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/meshes/bunny00.off|ab651cb04955c161efaeb079035a1e5e1f0e0d1f816a2df67beaea68f393ff2b"
+  "sphere.ply|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/meshes/sphere.ply|f4647ffec3b3ccc44783f7f3589e0d0d6cf33fccbdbdd90b8dcd92a4aaff8593"
+  "kitten.xyz|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/points_3/kitten.xyz|c66c20136d5b60438ae2cc19c401b2b7c8d61c302336b419834c4a3b5c1e9c19"
+  "oni.pwn|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/points_3/oni.pwn|a7e03e17914c57a62ce552fa8f5b812b9fe49adf8ea5e19091c3e388c9280478"
+  "oni.ply|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/points_3/oni.ply|9f388381125e1289c8041e008c7e6b594426deef06ad41a497d15072c268a9f2"
+  "table_scene_lms400.pcd|python3-pcl|usr/share/doc/python3-pcl/examples/pcldata/tutorials/table_scene_lms400.pcd|e285d415641e0d9de695b611db874cc8fe995e8089b77a50d6056d24d8cbcc58"
+  "table_scene_mug_stereo_textured.pcd|python3-pcl|usr/share/doc/python3-pcl/examples/pcldata/tutorials/table_scene_mug_stereo_textured.pcd|1a79fe07ce50023699f2b7a1bae37f18174b2495619bf7839d962ac282249334"
+)
+
+die() { echo "data/fetch.sh: $*" >&2; exit 1; }
+for tool in apt-get dpkg sha256sum tar; do
+  command -v "$tool" >/dev/null || die "needs $tool (Debian's apt and dpkg)"
+done
+
+sum_ok() { [[ -f $1 ]] && [[ $(sha256sum "$1" | cut -d' ' -f1) == "$2" ]]; }
+
+missing=()
+for entry in "${files[@]}"; do
+  IFS='|' read -r name pkg path sum <<<"$entry"
+  sum_ok "$real/$name" "$sum" || missing+=("$entry")
+done
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "data/fetch.sh: all ${#files[@]} files present in $real"
+  exit 0
+fi
+
+mkdir -p "$cache/debs" "$real" || die "cannot create $cache"
+download() {  # package
+  local pkg=$1
+  if compgen -G "$cache/debs/${pkg}_*.deb" >/dev/null; then return 0; fi
+  if (cd "$cache/debs" && apt-get download "$pkg" >/dev/null 2>"$cache/debs/$pkg.log"); then
+    return 0
+  fi
+  if [[ $(id -u) -eq 0 ]]; then
+    echo "data/fetch.sh: apt-get download $pkg failed; running apt-get update once" >&2
+    apt-get update >/dev/null 2>&1 || die "apt-get update failed"
+    (cd "$cache/debs" && apt-get download "$pkg" >/dev/null 2>"$cache/debs/$pkg.log") && return 0
+  fi
+  cat "$cache/debs/$pkg.log" >&2
+  die "apt-get download $pkg failed (no package lists? run 'apt-get update' as root)"
+}
+
+for entry in "${missing[@]}"; do
+  IFS='|' read -r name pkg path sum <<<"$entry"
+  download "$pkg"
+  tree=$cache/debs/$pkg
+  if [[ ! -d $tree ]]; then
+    deb=$(compgen -G "$cache/debs/${pkg}_*.deb" | head -n 1)
+    rm -rf "$tree.tmp"
+    dpkg -x "$deb" "$tree.tmp" || die "dpkg -x $deb failed"
+    mv "$tree.tmp" "$tree"
+  fi
+  tmp=$real/.$name.tmp
+  if [[ $path == *'!'* ]]; then
+    tarball=$tree/${path%%!*}
+    member=${path#*!}
+    [[ -f $tarball ]] || die "$pkg has no ${path%%!*}"
+    tar -xzOf "$tarball" "$member" >"$tmp" 2>/dev/null || { rm -f "$tmp"; die "$member not in $tarball"; }
+  else
+    [[ -f $tree/$path ]] || die "$pkg has no $path"
+    cp "$tree/$path" "$tmp"
+  fi
+  if ! sum_ok "$tmp" "$sum"; then
+    got=$(sha256sum "$tmp" | cut -d' ' -f1)
+    rm -f "$tmp"
+    die "$name from $pkg has sha256 $got, expected $sum (a different package version?)"
+  fi
+  mv "$tmp" "$real/$name"
+  echo "data/fetch.sh: $real/$name ($pkg)"
+done
+echo "data/fetch.sh: all ${#files[@]} files present in $real"
