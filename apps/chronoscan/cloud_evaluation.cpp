@@ -22,10 +22,15 @@ using nlohmann::json;
 
 namespace {
 
-double consistent_fraction(const std::vector<cc::Vec3>& n, const std::vector<cc::Vec3>& truth) {
-  std::size_t ok = 0;
-  for (std::size_t i = 0; i < n.size(); ++i) ok += n[i].dot(truth[i]) > 0;
-  return n.empty() ? 0.0 : static_cast<double>(ok) / static_cast<double>(n.size());
+double consistent_fraction(const std::vector<cc::Vec3>& n, const std::vector<cc::Vec3>& truth,
+                           const std::vector<bool>* only = nullptr) {
+  std::size_t ok = 0, count = 0;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    if (only && !(*only)[i]) continue;
+    ++count;
+    ok += n[i].dot(truth[i]) > 0;
+  }
+  return count == 0 ? 0.0 : static_cast<double>(ok) / static_cast<double>(count);
 }
 
 std::size_t far_vertices(const cc::TriangleMesh& mesh, const cc::KdTree& samples, double limit) {
@@ -66,16 +71,22 @@ std::vector<CloudEvalRow> evaluate_reconstruction(
     // Normals once; each orientation on a copy.
     cc::NormalOptions no;
     no.k = o.k;
+    no.adaptive = o.adaptive;
+    no.k_max = std::max(o.k_max, o.k);
     no.threads = o.threads;
     const cc::KdTree tree(scan.cloud.points);
     say("tangent planes");
     const auto planes = cc::estimate_tangent_planes(scan.cloud.points, tree, no);
     std::vector<double> err;
+    std::vector<bool> well(planes.normals.size());
     err.reserve(planes.normals.size());
     for (std::size_t i = 0; i < planes.normals.size(); ++i) {
       const double c = std::min(1.0, std::fabs(planes.normals[i].dot(scan.true_normals[i])));
       err.push_back(std::acos(c) * 180.0 / M_PI);
+      well[i] = err.back() < 45.0;
     }
+    row.well_estimated = static_cast<double>(std::count(well.begin(), well.end(), true)) /
+                         static_cast<double>(std::max<std::size_t>(1, well.size()));
     std::nth_element(err.begin(), err.begin() + static_cast<std::ptrdiff_t>(err.size() / 2),
                      err.end());
     row.normal_error_median_deg = err.empty() ? 0.0 : err[err.size() / 2];
@@ -90,9 +101,12 @@ std::vector<CloudEvalRow> evaluate_reconstruction(
     say("orientation: viewpoint, mst, mst+viewpoints");
     row.consistent_viewpoint =
         consistent_fraction(orient(cc::OrientMode::kViewpoint), scan.true_normals);
-    row.consistent_mst = consistent_fraction(orient(cc::OrientMode::kMst), scan.true_normals);
+    const auto mst = orient(cc::OrientMode::kMst);
+    row.consistent_mst = consistent_fraction(mst, scan.true_normals);
+    row.consistent_mst_well = consistent_fraction(mst, scan.true_normals, &well);
     const auto best = orient(cc::OrientMode::kMstViewpoints);
     row.consistent_mst_viewpoints = consistent_fraction(best, scan.true_normals);
+    row.consistent_mst_viewpoints_well = consistent_fraction(best, scan.true_normals, &well);
     // Mesh from the oriented tangent planes.
     say("meshing");
     cc::PointCloud oriented;
@@ -106,11 +120,9 @@ std::vector<CloudEvalRow> evaluate_reconstruction(
         cc::estimate_density_noise(planes.centres, best, scan.cloud.points, centre_tree);
     row.rho = dn.rho;
     row.delta = dn.delta;
-    // The same band for both runs, wide enough for spurious surface to show when the
-    // cut-off is off; with it on the field itself ends at rho + delta.
-    ro.marching_cubes.band = 3 * (dn.rho + dn.delta);
     ro.sdf.rho = dn.rho;
     ro.sdf.delta = dn.delta;
+    // The production setting: cells within rho + delta of a tangent-plane centre.
     auto r = cc::reconstruct_surface(oriented, ro);
     row.voxel = r.marching_cubes.voxel;
     const auto topo = cc::mesh_topology(r.mesh);
@@ -128,10 +140,14 @@ std::vector<CloudEvalRow> evaluate_reconstruction(
       row.hausdorff = cmp.hausdorff / diag;
     }
     if (o.honeycomb) {
-      say("meshing without the rho + delta cut-off");
+      // Fig. 2.11: a band three times as wide, so that what the field does away from the
+      // samples shows, with the cut-off on and off.
+      say("meshing in a wide band with and without the rho + delta cut-off");
+      ro.marching_cubes.band = 3 * (dn.rho + dn.delta);
+      row.far_wide_cutoff = far_vertices(cc::reconstruct_surface(oriented, ro).mesh, tree, limit);
       ro.sdf.cutoff = false;
-      const auto r2 = cc::reconstruct_surface(oriented, ro);
-      row.far_vertices_no_cutoff = far_vertices(r2.mesh, tree, limit);
+      row.far_vertices_no_cutoff =
+          far_vertices(cc::reconstruct_surface(oriented, ro).mesh, tree, limit);
     }
     row.mesh = std::move(r.mesh);
     row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -143,45 +159,54 @@ std::vector<CloudEvalRow> evaluate_reconstruction(
 json eval_rows_json(const std::vector<CloudEvalRow>& rows) {
   json out = json::array();
   for (const auto& r : rows) {
-    out.push_back({{"noise_fraction_of_diagonal", r.noise},
-                   {"samples", r.samples},
-                   {"unseen_vertices", r.unseen},
-                   {"normal_error_median_deg", r.normal_error_median_deg},
-                   {"consistent_viewpoint_only", r.consistent_viewpoint},
-                   {"consistent_mst", r.consistent_mst},
-                   {"consistent_mst_viewpoints", r.consistent_mst_viewpoints},
-                   {"chamfer_mean_diagonals", r.chamfer_mean},
-                   {"hausdorff_diagonals", r.hausdorff},
-                   {"mesh_vertices", r.mesh_vertices},
-                   {"mesh_triangles", r.mesh_triangles},
-                   {"mesh_components", r.mesh_components},
-                   {"vertices_beyond_rho_delta_cutoff_on", r.far_vertices_cutoff},
-                   {"vertices_beyond_rho_delta_cutoff_off", r.far_vertices_no_cutoff},
-                   {"rho", r.rho},
-                   {"delta", r.delta},
-                   {"voxel", r.voxel},
-                   {"seconds", r.seconds}});
+    out.push_back(
+        {{"noise_fraction_of_diagonal", r.noise},
+         {"samples", r.samples},
+         {"unseen_vertices", r.unseen},
+         {"normal_error_median_deg", r.normal_error_median_deg},
+         {"consistent_viewpoint_only", r.consistent_viewpoint},
+         {"consistent_mst", r.consistent_mst},
+         {"consistent_mst_viewpoints", r.consistent_mst_viewpoints},
+         {"well_estimated_fraction", r.well_estimated},
+         {"consistent_mst_among_well_estimated", r.consistent_mst_well},
+         {"consistent_mst_viewpoints_among_well_estimated", r.consistent_mst_viewpoints_well},
+         {"chamfer_mean_diagonals", r.chamfer_mean},
+         {"hausdorff_diagonals", r.hausdorff},
+         {"mesh_vertices", r.mesh_vertices},
+         {"mesh_triangles", r.mesh_triangles},
+         {"mesh_components", r.mesh_components},
+         {"vertices_beyond_rho_delta", r.far_vertices_cutoff},
+         {"wide_band_vertices_beyond_rho_delta_cutoff_on", r.far_wide_cutoff},
+         {"wide_band_vertices_beyond_rho_delta_cutoff_off", r.far_vertices_no_cutoff},
+         {"rho", r.rho},
+         {"delta", r.delta},
+         {"voxel", r.voxel},
+         {"seconds", r.seconds}});
   }
   return out;
 }
 
 void print_eval_rows(const std::vector<CloudEvalRow>& rows) {
-  fmt::print("{:>7} {:>7} {:>9} {:>9} {:>9} {:>10} {:>11} {:>11} {:>8} {:>9} {:>9}\n", "noise%",
-             "samples", "normal°", "view-only", "mst", "mst+views", "chamfer/d", "hausdorff/d",
-             "comps", "far(on)", "far(off)");
+  fmt::print(
+      "{:>6} {:>7} {:>8} {:>9} {:>7} {:>9} {:>7} {:>7} {:>7} {:>10} {:>11} {:>5} {:>5} {:>7} "
+      "{:>8}\n",
+      "noise%", "samples", "normal°", "view-only", "mst", "mst+views", "<45°", "mst<45", "m+v<45",
+      "chamfer/d", "hausdorff/d", "comps", "far", "wide:on", "wide:off");
   for (const auto& r : rows) {
     fmt::print(
-        "{:>7.2f} {:>7} {:>9.2f} {:>9.4f} {:>9.4f} {:>10.4f} {:>11.2e} {:>11.2e} {:>8} {:>9} "
-        "{:>9}\n",
+        "{:>6.2f} {:>7} {:>8.2f} {:>9.4f} {:>7.4f} {:>9.4f} {:>7.4f} {:>7.4f} {:>7.4f} "
+        "{:>10.2e} {:>11.2e} {:>5} {:>5} {:>7} {:>8}\n",
         100 * r.noise, r.samples, r.normal_error_median_deg, r.consistent_viewpoint,
-        r.consistent_mst, r.consistent_mst_viewpoints, r.chamfer_mean, r.hausdorff,
-        r.mesh_components, r.far_vertices_cutoff, r.far_vertices_no_cutoff);
+        r.consistent_mst, r.consistent_mst_viewpoints, r.well_estimated, r.consistent_mst_well,
+        r.consistent_mst_viewpoints_well, r.chamfer_mean, r.hausdorff, r.mesh_components,
+        r.far_vertices_cutoff, r.far_wide_cutoff, r.far_vertices_no_cutoff);
   }
   fmt::print(
       "(normal° = median unsigned angle to the true normal; view-only / mst / mst+views = "
-      "fraction oriented like the true outward normal; distances in bbox diagonals; far = "
-      "mesh vertices farther than rho + delta + one cell from every sample, with the cut-off on / "
-      "off)\n");
+      "fraction oriented like the true outward normal; <45° = fraction of normals within 45° of "
+      "the true line, mst<45 and m+v<45 = consistency among those; distances in bbox diagonals; "
+      "far = mesh vertices farther than rho + delta + one cell from every sample; wide = the same "
+      "meshing a band 3x as wide, cut-off on / off, as in Fig. 2.11)\n");
 }
 
 namespace {
@@ -200,6 +225,8 @@ void add_cloud_evaluate_command(CLI::App& cloud) {
   c->add_option("--mesh", a->mesh, "ground-truth mesh (OFF or PLY)");
   c->add_option("--noise", a->noise, "noise levels, fractions of the bbox diagonal");
   c->add_option("--k", a->o.k, "plane-fit neighbours");
+  c->add_flag("--adaptive", a->o.adaptive, "adaptive neighbourhoods (sec. 2.3.2)");
+  c->add_option("--k-max", a->o.k_max, "adaptive: largest neighbourhood");
   c->add_option("--seed", a->o.seed, "noise seed");
   c->add_option("--samples", a->o.samples, "surface samples for the distances");
   c->add_option("--threads", a->o.threads, "threads (0 = all cores)");

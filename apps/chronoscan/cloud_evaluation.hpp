@@ -14,6 +14,8 @@ namespace chronoscan::cli {
 struct CloudEvalOptions {
   std::vector<double> noise = {0, 0.0025, 0.005};  ///< sigma, fractions of the bbox diagonal
   std::size_t k = 30;                              ///< plane-fit neighbours
+  bool adaptive = false;                           ///< grow k while the fit is poor (sec. 2.3.2)
+  std::size_t k_max = 90;                          ///< adaptive: largest neighbourhood
   std::uint64_t seed = 1;
   std::size_t samples = 200000;  ///< surface samples for the Chamfer/Hausdorff distances
   bool honeycomb = true;         ///< also mesh with the cut-off off (Fig. 2.11)
@@ -25,10 +27,16 @@ struct CloudEvalRow {
   std::size_t samples = 0, unseen = 0;
   double normal_error_median_deg = 0;  ///< unsigned angle to the true normal
   double consistent_viewpoint = 0, consistent_mst = 0, consistent_mst_viewpoints = 0;
+  /// The same among the normals whose line is within 45 degrees of the truth (where the
+  /// estimate leaves the sign well defined): orientation errors without estimation errors.
+  double well_estimated = 0;  ///< fraction of normals within 45 degrees (unsigned)
+  double consistent_mst_well = 0, consistent_mst_viewpoints_well = 0;
   double chamfer_mean = 0, hausdorff = 0;  ///< mesh vs true surface, in diagonals
   std::size_t mesh_vertices = 0, mesh_triangles = 0, mesh_components = 0;
-  std::size_t far_vertices_cutoff = 0;  ///< mesh vertices farther than rho + delta from the samples
-  std::size_t far_vertices_no_cutoff = 0;  ///< the same with the cut-off off (honeycomb)
+  std::size_t far_vertices_cutoff =
+      0;                            ///< mesh vertices beyond rho + delta + a cell of the samples
+  std::size_t far_wide_cutoff = 0;  ///< the same, meshing a band 3x as wide (cut-off on)
+  std::size_t far_vertices_no_cutoff = 0;  ///< the same, wide band, cut-off off (honeycomb)
   double rho = 0, delta = 0, voxel = 0;
   double seconds = 0;
   cloud::TriangleMesh mesh;  ///< the mesh with the cut-off (for the demo)

@@ -59,13 +59,18 @@ DensityNoise estimate_density_noise(const std::vector<Vec3>& centres,
       },
       threads, 512);
   dn.rho = quantile(spacing, kQuantile);
-  // delta: the residual of each raw sample from its nearest tangent plane.
+  // delta: the residual of each raw sample from its nearest tangent plane. A sample that
+  // is itself a centre (planes given with the points, not fitted) is measured against the
+  // nearest other plane: its own says nothing about the noise (it would make delta 0).
   std::vector<double> residual(points.size(), 0.0);
   parallel_for(
       points.size(),
       [&](std::size_t b, std::size_t e) {
+        std::uint32_t idx[2];
+        double d2[2];
         for (std::size_t i = b; i < e; ++i) {
-          const std::uint32_t j = centre_tree.nearest(points[i]);
+          const std::size_t m = centre_tree.knn(points[i], 2, idx, d2);
+          const std::uint32_t j = (m == 2 && d2[0] == 0.0) ? idx[1] : idx[0];
           residual[i] = std::abs((points[i] - centres[j]).dot(normals[j]));
         }
       },

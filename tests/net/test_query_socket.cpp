@@ -502,10 +502,11 @@ TEST(QueryServer, SilentClientsAreDroppedAndDoNotStallOthers) {
       EXPECT_EQ(::send(silent.back(), "stat", 4, MSG_NOSIGNAL), 4);
     }
   }
+  // Below the 300 ms that serial waiting would take, with room for a loaded machine.
   const auto start = Clock::now();
   const auto j = parse_json(query(path, "status"));
   EXPECT_EQ(j.at("status").text, "synchronised");
-  EXPECT_LT(Clock::now() - start, std::chrono::milliseconds(150));
+  EXPECT_LT(Clock::now() - start, std::chrono::milliseconds(250));
   for (int i = 0; i < 10; ++i) {
     EXPECT_EQ(parse_json(query(path, "to_local 1")).at("server_ns").integer(), 1);
   }

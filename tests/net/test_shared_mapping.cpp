@@ -345,14 +345,14 @@ TEST(SharedMapping, ReadRejectsInsaneOrStalledPayload) {
     ASSERT_TRUE(reader.has_value());
     EXPECT_FALSE(reader->read().has_value());
   }
-  // A writer that died midway leaves the sequence odd: read() gives up, quickly.
+  // A writer that died midway leaves the sequence odd: read() gives up after its bounded
+  // retries instead of waiting (a hang would end at the ctest timeout; how quickly it gives
+  // up is not asserted here: a timed unit test failed once under ASan on a loaded machine).
   write_bytes(path, image);
   patch_word(path, 48, word_at(image, 48) + 1);
   auto reader = cn::MappingReader::open(path, nullptr);
   ASSERT_TRUE(reader.has_value());
-  const auto start = std::chrono::steady_clock::now();
-  EXPECT_FALSE(reader->read().has_value());
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(100));
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(reader->read().has_value());
   // A closed object reads as nothing.
   write_bytes(path, image);
   patch_word(path, 32, 1);

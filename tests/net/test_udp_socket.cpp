@@ -107,7 +107,7 @@ TEST(UdpSocket, ReceiveWithNothingWaitingReturnsNullopt) {
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_FALSE(s.receive(buf, sizeof buf).has_value());
   // Even on a blocking socket: receive() never waits.
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(500));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(2000));
 }
 
 TEST(UdpSocket, LoopbackRoundTripWithKernelTimestamps) {

@@ -24,7 +24,9 @@
 //    the propagation flips one side. Added: cross_edge_weight * |n_i . d| * |n_j . d| with
 //    d = (o_j - o_i) / |o_j - o_i|: ~0 for neighbours along a surface (d in both tangent
 //    planes; at a crease in at least one), ~cross_edge_weight for a neighbour straight across
-//    a thin part. Helps without viewpoints (a closed thin part is then oriented round its rim).
+//    a thin part. Helps without viewpoints (a closed thin part is then oriented round its rim),
+//    but it also taxes edges at creases where a box stands on a floor: on a 200 k-point room
+//    scene it lowered consistency from 0.914 to 0.861 (bench/peers), so it is off by default.
 //  - conflict_weight (kMstViewpoints): when both ends have viewpoints, with
 //    c_i = n_i . (v_i - o_i) / |v_i - o_i|, an edge with (n_i . n_j) c_i c_j < 0 would carry
 //    an orientation that contradicts what both viewpoints say (eq. 2.2). Added:
@@ -56,7 +58,7 @@ struct OrientOptions {
   std::size_t k = 12;              ///< Riemannian graph: symmetrised k-nearest-neighbour graph
   double viewpoint_weight = 1.0;   ///< factor on the viewpoint edge cost (eq. 2.3), >= 0;
                                    ///< larger trusts the viewpoints less
-  double cross_edge_weight = 1.0;  ///< penalty on edges across a thin part (see above), >= 0;
+  double cross_edge_weight = 0.0;  ///< penalty on edges across a thin part (see above), >= 0;
                                    ///< 0 (with conflict_weight 0) = Hoppe's cost
   double conflict_weight = 1.0;    ///< kMstViewpoints: penalty on edges contradicting both
                                    ///< viewpoints (see above), >= 0
