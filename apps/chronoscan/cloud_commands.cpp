@@ -10,6 +10,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <optional>
 
 #include "chronoscan/cloud/io.hpp"
 #include "chronoscan/cloud/kdtree.hpp"
@@ -40,12 +41,16 @@ cc::PointCloud load_cloud(const std::string& path) {
   }
 }
 
-bool looks_like_mesh(const std::string& path) {
+// The file's mesh, if it is a mesh file with triangles (read once, for callers that take
+// either a mesh or a cloud).
+std::optional<cc::TriangleMesh> read_mesh_if_any(const std::string& path) {
   try {
-    return cc::read_mesh(path).triangle_count() > 0;
+    auto mesh = cc::read_mesh(path);
+    if (mesh.triangle_count() > 0) return mesh;
   } catch (const cc::CloudIoError&) {
-    return false;
+    // a point-only format, or no face element
   }
+  return std::nullopt;
 }
 
 cc::Vec3 parse_vec3(const std::string& text, const char* what) {
@@ -169,18 +174,13 @@ void run_info(const InfoArgs& a) {
       j["spacing_p95"] = d[std::min(d.size() - 1, d.size() * 95 / 100)];
     }
   }
-  try {
-    const auto mesh = cc::read_mesh(a.input);
-    if (mesh.triangle_count() > 0) {
-      const auto t = cc::mesh_topology(mesh);
-      j["triangles"] = t.triangles;
-      j["boundary_edges"] = t.boundary_edges;
-      j["non_manifold_edges"] = t.non_manifold_edges;
-      j["components"] = t.components;
-      j["watertight"] = t.watertight();
-    }
-  } catch (const cc::CloudIoError&) {
-    // a point-only format
+  if (const auto mesh = read_mesh_if_any(a.input)) {
+    const auto t = cc::mesh_topology(*mesh);
+    j["triangles"] = t.triangles;
+    j["boundary_edges"] = t.boundary_edges;
+    j["non_manifold_edges"] = t.non_manifold_edges;
+    j["components"] = t.components;
+    j["watertight"] = t.watertight();
   }
   if (a.json_out) {
     fmt::print("{}\n", j.dump(2));
@@ -331,10 +331,10 @@ struct CompareArgs {
 // A mesh is sampled on its surface; a cloud is taken as it is.
 void surface_points(const std::string& path, std::size_t samples, std::uint64_t seed,
                     std::vector<cc::Vec3>* pts, std::vector<cc::Vec3>* normals, bool* is_mesh) {
-  *is_mesh = looks_like_mesh(path);
-  if (*is_mesh) {
-    const auto mesh = cc::read_mesh(path);
-    *pts = cc::sample_surface(mesh, samples, seed, normals);
+  const auto mesh = read_mesh_if_any(path);
+  *is_mesh = mesh.has_value();
+  if (mesh) {
+    *pts = cc::sample_surface(*mesh, samples, seed, normals);
   } else {
     auto c = load_cloud(path);
     *pts = std::move(c.points);

@@ -29,24 +29,15 @@
 
 #include "chronoscan/net/impairment.hpp"
 #include "chronoscan/net/udp_socket.hpp"
+#include "support/net_helpers.hpp"
 
 namespace cn = chronoscan::net;
 using namespace std::chrono_literals;
 
 namespace {
 
-cn::Endpoint ep(const std::string& text) {
-  std::string error;
-  auto e = cn::parse_endpoint(text, &error);
-  if (!e) throw std::invalid_argument(error);
-  return *e;
-}
-
-std::int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
+using chronoscan::testing::ep;
+using chronoscan::testing::realtime_ns;
 
 /// The test payload: who sent it, its sequence number, CLOCK_REALTIME just before sending.
 struct Packet {

@@ -16,23 +16,14 @@
 #include <vector>
 
 #include "chronoscan/net/udp_socket.hpp"
+#include "support/net_helpers.hpp"
 
 namespace cn = chronoscan::net;
 
 namespace {
 
-cn::Endpoint ep(const std::string& text) {
-  std::string error;
-  auto e = cn::parse_endpoint(text, &error);
-  if (!e) throw std::invalid_argument(error);
-  return *e;
-}
-
-std::int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
+using chronoscan::testing::ep;
+using chronoscan::testing::realtime_ns;
 
 /// Binds [::1]:0, or nullopt when this host has no IPv6 loopback.
 std::optional<cn::UdpSocket> bind_v6_loopback() {
