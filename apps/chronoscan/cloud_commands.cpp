@@ -73,6 +73,8 @@ struct NormalArgs {
   bool adaptive = false;
   std::size_t k_max = 60;
   double max_variation = 0.05;
+  std::size_t patience = cc::NormalOptions{}.patience;
+  double min_sight_cos = cc::NormalOptions{}.min_sight_cos;
   bool drop_outliers = false;
   std::string orient = "auto";
   std::size_t orient_k = 12;
@@ -84,6 +86,12 @@ struct NormalArgs {
     c->add_flag("--adaptive", adaptive, "grow k while the surface variation is poor (sec. 2.3.2)");
     c->add_option("--k-max", k_max, "adaptive: largest neighbourhood, points");
     c->add_option("--max-variation", max_variation, "adaptive: target surface variation (eq. 2.1)");
+    c->add_option("--patience", patience,
+                  "adaptive: stop after the variation rose this many steps running (1 = the "
+                  "thesis' rule)");
+    c->add_option("--min-sight-cos", min_sight_cos,
+                  "with viewpoints: fit each plane only to neighbours seen from directions "
+                  "with at least this cosine to its own (-1 = positions only)");
     c->add_flag("--drop-outliers", drop_outliers,
                 "drop points needing more than --k-max or far from their centroid (sec. 2.5.1)");
     c->add_option("--orient", orient,
@@ -102,6 +110,8 @@ struct NormalArgs {
     o->normals.adaptive = adaptive;
     o->normals.k_max = std::max(k_max, k);
     o->normals.max_variation = max_variation;
+    o->normals.patience = patience;
+    o->normals.min_sight_cos = min_sight_cos;
     o->normals.drop_outliers = drop_outliers;
     o->normals.threads = threads;
     o->orientation.k = orient_k;
@@ -227,7 +237,7 @@ void run_normals(const NormalsArgs& a) {
   note(fmt::format("{}: tangent planes of {} points (k = {}{})", a.input, cloud.size(), a.n.k,
                    a.n.adaptive ? fmt::format(", adaptive to {}", o.normals.k_max) : ""));
   const cc::KdTree tree(cloud.points);
-  auto planes = cc::estimate_tangent_planes(cloud.points, tree, o.normals);
+  auto planes = cc::estimate_tangent_planes(cloud.points, tree, o.normals, cloud.viewpoints);
   const auto t1 = std::chrono::steady_clock::now();
   cc::OrientSummary os;
   if (o.orientation.mode != cc::OrientMode::kNone) {

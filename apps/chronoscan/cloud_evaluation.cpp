@@ -73,10 +73,14 @@ std::vector<CloudEvalRow> evaluate_reconstruction(
     no.k = o.k;
     no.adaptive = o.adaptive;
     no.k_max = std::max(o.k_max, o.k);
+    no.patience = o.patience;
     no.threads = o.threads;
+    no.min_sight_cos = std::max(-1.0, o.min_sight_cos);
     const cc::KdTree tree(scan.cloud.points);
     say("tangent planes");
-    const auto planes = cc::estimate_tangent_planes(scan.cloud.points, tree, no);
+    const auto planes = cc::estimate_tangent_planes(
+        scan.cloud.points, tree, no,
+        o.min_sight_cos > -1 ? scan.cloud.viewpoints : std::vector<cc::Vec3>{});
     std::vector<double> err;
     std::vector<bool> well(planes.normals.size());
     err.reserve(planes.normals.size());
@@ -214,6 +218,7 @@ struct EvalArgs {
   std::string mesh = "data/cache/real/bunny00.off";
   std::string noise = "0,0.0025,0.005";
   std::string json_path;
+  bool fixed_k = false;
   CloudEvalOptions o;
 };
 }  // namespace
@@ -225,8 +230,15 @@ void add_cloud_evaluate_command(CLI::App& cloud) {
   c->add_option("--mesh", a->mesh, "ground-truth mesh (OFF or PLY)");
   c->add_option("--noise", a->noise, "noise levels, fractions of the bbox diagonal");
   c->add_option("--k", a->o.k, "plane-fit neighbours");
-  c->add_flag("--adaptive", a->o.adaptive, "adaptive neighbourhoods (sec. 2.3.2)");
+  c->add_flag("--adaptive", a->o.adaptive,
+              "adaptive neighbourhoods from --k to --k-max (sec. 2.3.2; the default)");
+  c->add_flag("--fixed-k", a->fixed_k, "plane fits to exactly --k neighbours, as Hoppe");
   c->add_option("--k-max", a->o.k_max, "adaptive: largest neighbourhood");
+  c->add_option("--patience", a->o.patience,
+                "adaptive: stop after the surface variation rose this many steps running");
+  c->add_option("--min-sight-cos", a->o.min_sight_cos,
+                "neighbourhoods: leave out neighbours seen from a direction with a cosine "
+                "below this (-1 = positions only, as the thesis)");
   c->add_option("--seed", a->o.seed, "noise seed");
   c->add_option("--samples", a->o.samples, "surface samples for the distances");
   c->add_option("--threads", a->o.threads, "threads (0 = all cores)");
@@ -243,6 +255,7 @@ void add_cloud_evaluate_command(CLI::App& cloud) {
     }
     if (truth.triangles.empty()) throw Error(a->mesh + ": no triangles");
     a->o.noise = parse_number_list(a->noise, "--noise");
+    if (a->fixed_k) a->o.adaptive = false;
     const auto rows = evaluate_reconstruction(truth, a->o, [](const std::string& s) {
       std::fprintf(stderr, "chronoscan: %s\n", s.c_str());
     });

@@ -14,8 +14,10 @@ namespace chronoscan::cli {
 struct CloudEvalOptions {
   std::vector<double> noise = {0, 0.0025, 0.005};  ///< sigma, fractions of the bbox diagonal
   std::size_t k = 30;                              ///< plane-fit neighbours
-  bool adaptive = false;                           ///< grow k while the fit is poor (sec. 2.3.2)
-  std::size_t k_max = 90;                          ///< adaptive: largest neighbourhood
+  bool adaptive = true;                            ///< grow k while the fit is poor (sec. 2.3.2)
+  std::size_t k_max = 150;                         ///< adaptive: largest neighbourhood
+  std::size_t patience = 4;                        ///< adaptive: rises of sigma_k tolerated
+  double min_sight_cos = -0.5;  ///< neighbourhoods by sight direction; -1 = positions only
   std::uint64_t seed = 1;
   std::size_t samples = 200000;  ///< surface samples for the Chamfer/Hausdorff distances
   bool honeycomb = true;         ///< also mesh with the cut-off off (Fig. 2.11)

@@ -120,15 +120,24 @@ std::string NormalOptions::validate() const {
     if (k_max < k) return "k_max must be >= k";
     if (k_max > 65535) return "k_max must be <= 65535";
     if (k_step == 0) return "k_step must be >= 1";
+    if (patience == 0) return "patience must be >= 1";
     if (!(max_variation >= 0 && max_variation <= 1.0 / 3.0))
       return "max_variation must be in [0, 1/3]";
   }
   if (!(max_centroid_offset > 0)) return "max_centroid_offset must be > 0";
+  if (!(min_sight_cos >= -1 && min_sight_cos <= 1)) return "min_sight_cos must be in [-1, 1]";
+  if (sight_overfetch < 1 || sight_overfetch > 16) return "sight_overfetch must be in [1, 16]";
   return {};
 }
 
 TangentPlanes estimate_tangent_planes(const std::vector<Vec3>& points, const KdTree& tree,
                                       const NormalOptions& options) {
+  return estimate_tangent_planes(points, tree, options, {});
+}
+
+TangentPlanes estimate_tangent_planes(const std::vector<Vec3>& points, const KdTree& tree,
+                                      const NormalOptions& options,
+                                      const std::vector<Vec3>& viewpoints) {
   if (auto m = options.validate(); !m.empty())
     throw std::invalid_argument("estimate_tangent_planes: " + m);
   if (tree.size() != points.size())
@@ -136,6 +145,9 @@ TangentPlanes estimate_tangent_planes(const std::vector<Vec3>& points, const KdT
                                 std::to_string(tree.size()) + " points, not " +
                                 std::to_string(points.size()));
   const std::size_t n = points.size();
+  if (!viewpoints.empty() && viewpoints.size() != 1 && viewpoints.size() != n)
+    throw std::invalid_argument("estimate_tangent_planes: " + std::to_string(viewpoints.size()) +
+                                " viewpoints for " + std::to_string(n) + " points");
   TangentPlanes out;
   out.drop_outliers = options.drop_outliers;
   out.centres.resize(n);
@@ -147,38 +159,73 @@ TangentPlanes estimate_tangent_planes(const std::vector<Vec3>& points, const KdT
   const std::size_t kq = std::min(options.adaptive ? options.k_max : options.k, n);
   const std::size_t k0 = std::min(options.k, kq);
   const std::vector<std::uint32_t> order = morton_order(points);
+  // Unit sight directions s_i (zero = unknown: passes every test).
+  std::vector<Eigen::Vector3f> sight;
+  const bool use_sight = !viewpoints.empty() && options.min_sight_cos > -1;
+  if (use_sight) {
+    sight.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 d = viewpoints[viewpoints.size() == 1 ? 0 : i] - points[i];
+      const double len = d.norm();
+      sight[i] =
+          std::isfinite(len) && len > 0 ? (d / len).cast<float>().eval() : Eigen::Vector3f::Zero();
+    }
+  }
+  const std::size_t kfetch = use_sight ? std::min(n, kq * options.sight_overfetch) : kq;
+  const float min_cos = static_cast<float>(options.min_sight_cos);
 
   parallel_for(
       n,
       [&](std::size_t b, std::size_t e) {
-        std::vector<std::uint32_t> idx(kq);
-        std::vector<double> d2(kq);
+        std::vector<std::uint32_t> idx(kfetch);
+        std::vector<double> d2(kfetch);
         for (std::size_t r = b; r < e; ++r) {
           const std::size_t i = order[r];
           const Vec3& x = points[i];
-          const std::size_t got = tree.knn(x, kq, idx.data(), d2.data());
+          std::size_t got = tree.knn(x, kfetch, idx.data(), d2.data());
+          if (use_sight) {
+            // Keep, nearest first, the neighbours seen from this point's side (up to kq).
+            const Eigen::Vector3f si = sight[i];
+            std::size_t kept = 0;
+            for (std::size_t j = 0; j < got && kept < kq; ++j) {
+              const std::uint32_t q = idx[j];
+              if (q == i || si.isZero() || sight[q].isZero() || si.dot(sight[q]) >= min_cos)
+                idx[kept++] = q;
+            }
+            got = kept;
+          } else {
+            got = std::min(got, kq);
+          }
           std::size_t m = std::min(k0, got);
           std::uint8_t status = kPlaneOk;
           if (options.adaptive && m >= 3) {
             // Sec. 2.3.2: grow k while sigma_k > max_variation; stop at k_max, or when
-            // sigma_k increases (curvature rather than noise: keep the previous fit).
+            // sigma_k has increased `patience` steps running (curvature rather than noise),
+            // keeping the fit with the smallest sigma_k seen. patience 1 is the thesis' rule;
+            // more rides out the step-to-step jitter of sigma_k under heavy noise.
             RunningSums rs;
             for (std::size_t j = 0; j < m; ++j) rs.add(points[idx[j]] - x);
             double sigma = rs.variation();
+            double best_sigma = sigma;
+            std::size_t best_m = m, rising = 0;
             while (sigma > options.max_variation) {
               if (m >= got) {
-                status = kPlaneNeedsMoreK;
+                if (best_sigma > options.max_variation) status = kPlaneNeedsMoreK;
                 break;
               }
               const std::size_t next = std::min(got, m + options.k_step);
-              RunningSums grown = rs;
-              for (std::size_t j = m; j < next; ++j) grown.add(points[idx[j]] - x);
-              const double s2 = grown.variation();
-              if (s2 > sigma) break;
-              rs = grown;
-              sigma = s2;
+              for (std::size_t j = m; j < next; ++j) rs.add(points[idx[j]] - x);
+              const double s2 = rs.variation();
               m = next;
+              rising = s2 > sigma ? rising + 1 : 0;
+              sigma = s2;
+              if (s2 < best_sigma) {
+                best_sigma = s2;
+                best_m = m;
+              }
+              if (rising >= options.patience) break;
             }
+            m = best_m;
           }
           Vec3 ev = Vec3::Zero();
           Vec3 normal = Vec3::UnitZ();

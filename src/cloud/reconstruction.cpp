@@ -51,7 +51,7 @@ ReconstructionResult reconstruct_surface(const PointCloud& cloud,
   } else {
     say("tangent planes");
     const KdTree tree(cloud.points);
-    r.planes = estimate_tangent_planes(cloud.points, tree, options.normals);
+    r.planes = estimate_tangent_planes(cloud.points, tree, options.normals, cloud.viewpoints);
     const std::vector<bool> keep = keep_mask(r.planes);
     if (r.planes.dropped > 0) {
       r.planes.centres = keep_only(r.planes.centres, keep);

@@ -228,11 +228,33 @@ TEST(NormalEstimation, AdaptiveGrowsOnNoiseAndStopsOnCurvature) {
   for (std::size_t i = 0; i < blob.size(); ++i) {
     if (tb.status[i] != cc::kPlaneNeedsMoreK) continue;
     ++needs;
-    ASSERT_EQ(tb.k_used[i], o.k_max) << i;
+    ASSERT_LE(tb.k_used[i], o.k_max) << i;  // the k with the smallest sigma_k on the way
     ASSERT_GT(tb.variation[i], o.max_variation) << i;
   }
-  // (The others stopped where sigma_k rose by chance, which the rule reads as curvature.)
+  // (The others stopped where sigma_k rose `patience` steps running by chance, which the
+  // rule reads as curvature.)
   EXPECT_GT(needs, 100u);
+  // The thesis' rule (patience 1) stops at the first chance rise: smaller neighbourhoods
+  // and worse normals on the same noise than the default.
+  {
+    cc::NormalOptions thesis = o;
+    thesis.patience = 1;
+    const auto t1 = fit(blob, thesis);
+    double k1 = 0, k4 = 0, e1 = 0, e4 = 0;
+    for (std::size_t i = 0; i < blob.size(); ++i) {
+      k1 += t1.k_used[i];
+      k4 += tb.k_used[i];
+      e1 += std::acos(std::min(1.0, std::abs(t1.normals[i].z())));
+      e4 += std::acos(std::min(1.0, std::abs(tb.normals[i].z())));
+    }
+    std::printf(
+        "[ adaptive ] blob: mean k patience 1 %.1f, patience %zu %.1f; mean error %.2f "
+        "vs %.2f deg\n",
+        k1 / blob.size(), o.patience, k4 / blob.size(), e1 * 180 / kPi / blob.size(),
+        e4 * 180 / kPi / blob.size());
+    EXPECT_GT(k4, k1);
+    EXPECT_LT(e4, e1);
+  }
   EXPECT_EQ(tb.dropped, 0u);
   o.drop_outliers = true;
   const auto tb2 = fit(blob, o);
@@ -412,4 +434,69 @@ TEST(NormalEstimation, SameResultOnOneOrTwoThreads) {
     ASSERT_EQ(a.centres[i], b.centres[i]) << i;
     ASSERT_EQ(a.k_used[i], b.k_used[i]) << i;
   }
+}
+
+TEST(NormalEstimation, SightDirectionsKeepTheTwoSidesOfAThinPartApart) {
+  // A thin, bent sheet z = 0.3 x^2 of thickness 0.02 (a tenth of the neighbourhood radius)
+  // scanned from above (top side) and below (bottom side). On positions alone every
+  // neighbourhood holds both sides and its centre lies between them; with the sensor
+  // positions each side is fitted alone.
+  for (const std::uint64_t seed : {5u, 6u, 7u}) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<cc::Vec3> p, v;
+    std::vector<int> side;
+    const double t = 0.02;
+    for (int i = 0; i < 8000; ++i) {
+      const double x = u(rng), y = u(rng);
+      const int s = i % 2;
+      const cc::Vec3 n = cc::Vec3(-0.6 * x, 0, 1).normalized();
+      p.push_back(cc::Vec3(x, y, 0.3 * x * x) + (s ? t / 2 : -t / 2) * n);
+      v.emplace_back(x, y, s ? 10.0 : -10.0);
+      side.push_back(s);
+    }
+    const cc::KdTree tree(p);
+    cc::NormalOptions o;
+    o.k = 30;
+    const auto plain = cc::estimate_tangent_planes(p, tree, o);
+    const auto seen = cc::estimate_tangent_planes(p, tree, o, v);
+    double off_plain = 0, off_seen = 0;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (std::abs(p[i].x()) > 0.8 || std::abs(p[i].y()) > 0.8) continue;
+      const cc::Vec3 n = cc::Vec3(-0.6 * p[i].x(), 0, 1).normalized();
+      const double mid = (p[i] - cc::Vec3(p[i].x(), p[i].y(), 0.3 * p[i].x() * p[i].x())).dot(n);
+      // Signed offset of the fit centre from the mid-surface, towards the point's side.
+      const double sign = side[i] ? 1 : -1;
+      const cc::Vec3 c0 = plain.centres[i], c1 = seen.centres[i];
+      off_plain += sign * (c0 - p[i]).dot(n) + mid * sign;
+      off_seen += sign * (c1 - p[i]).dot(n) + mid * sign;
+      ++count;
+      ASSERT_GT(std::abs(seen.normals[i].dot(n)), 0.95) << "seed " << seed << " point " << i;
+    }
+    off_plain /= count;
+    off_seen /= count;
+    std::printf(
+        "[ sight ] seed %llu: centre offset towards own side, positions only %.4f, with "
+        "sight %.4f (half thickness %.3f)\n",
+        static_cast<unsigned long long>(seed), off_plain, off_seen, t / 2);
+    // Half the thickness is t/2 = 0.01: the plain centres sit near the middle (~0), the
+    // sight-aware ones on their own side (~0.01, less the curvature of the fit).
+    EXPECT_LT(off_plain, 0.002) << "seed " << seed;
+    EXPECT_GT(off_seen, 0.008) << "seed " << seed;
+    // min_sight_cos = -1 turns the test off: exactly the positions-only fit.
+    o.min_sight_cos = -1;
+    const auto off = cc::estimate_tangent_planes(p, tree, o, v);
+    for (std::size_t i = 0; i < p.size(); ++i) ASSERT_EQ(off.centres[i], plain.centres[i]) << i;
+  }
+  // One viewpoint for all is accepted; any other count is a programming error.
+  std::vector<cc::Vec3> p{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
+  const cc::KdTree tree(p);
+  cc::NormalOptions o;
+  o.k = 4;
+  EXPECT_NO_THROW(cc::estimate_tangent_planes(p, tree, o, {cc::Vec3(0, 0, 5)}));
+  EXPECT_THROW(cc::estimate_tangent_planes(p, tree, o, {cc::Vec3(0, 0, 5), cc::Vec3(0, 0, 5)}),
+               std::invalid_argument);
+  o.min_sight_cos = 2;
+  EXPECT_THROW(cc::estimate_tangent_planes(p, tree, o, {}), std::invalid_argument);
 }

@@ -21,9 +21,18 @@ struct NormalOptions {
   std::size_t k_max = 60;  ///< adaptive: largest neighbourhood, points
   std::size_t k_step = 8;  ///< adaptive: growth per step, points
   double max_variation = 0.05;  ///< adaptive: target surface variation sigma_k (eq. 2.1), [0, 1/3]
+  std::size_t patience = 4;     ///< adaptive: stop after sigma_k rose this many steps running,
+                                ///< keeping the k with the smallest sigma_k seen; 1 = the
+                                ///< thesis (stop at the first rise), which noise stops early
   bool drop_outliers = false;   ///< keep_mask() drops status 1 and 2 points (sec. 2.5.1)
   double max_centroid_offset = 2.0;  ///< status 2 when |x_i - o_i| > this many RMS radii
                                      ///< of the neighbourhood about o_i (sec. 2.5.1)
+  double min_sight_cos = -0.5;       ///< with viewpoints: a neighbour x_j is left out of
+                                     ///< the fit of x_i when s_i . s_j < this, s = unit
+                                     ///< direction from the point to its sensor (the far
+                                     ///< side of a thin part); -1 = never, in [-1, 1]
+  std::size_t sight_overfetch = 2;   ///< with viewpoints: query this many times k (or k_max)
+                                     ///< neighbours, so that k remain after the sight test
   unsigned threads = 0;              ///< 0 = all cores
 
   /// Empty when usable; otherwise a message naming the first bad field.
@@ -60,6 +69,17 @@ struct TangentPlanes {
 /// a different number of points, or for more than 65535 neighbours.
 TangentPlanes estimate_tangent_planes(const std::vector<Vec3>& points, const KdTree& tree,
                                       const NormalOptions& options);
+
+/// The same with the sensor positions: `viewpoints` is empty, one for every point, or one
+/// per point (v_i; non-finite or at the point = unknown, such a point passes every test).
+/// Neighbourhoods then hold only points seen from the same side of the surface
+/// (options.min_sight_cos): two sides of a part thinner than the neighbourhood, scanned
+/// from opposite sides, no longer share one plane fit whose normal lies along the part
+/// instead of across it. Not in the thesis, which fits planes to positions only (sec. 2.3.1).
+/// Throws as above, and for a viewpoints size other than 0, 1 or points.size().
+TangentPlanes estimate_tangent_planes(const std::vector<Vec3>& points, const KdTree& tree,
+                                      const NormalOptions& options,
+                                      const std::vector<Vec3>& viewpoints);
 
 /// Which points to keep: status 0 always, status 3 never, status 1 and 2 unless the planes
 /// were estimated with drop_outliers. Its false count equals planes.dropped.
