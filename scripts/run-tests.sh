@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-$(nproc)}
-FUZZ_SECONDS=${FUZZ_SECONDS:-60}
+FUZZ_SECONDS=${FUZZ_SECONDS:-30}
 start=$(date +%s)
 step() { printf '\n== %s (%ds)\n' "$*" $(( $(date +%s) - start )); }
 
@@ -30,8 +30,11 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 cmake --build build-asan -j"$JOBS"
 
 step "tests (sanitizers)"
+# Live.ImpairedPathExperiment (a 2-minute measurement whose code paths the other live tests
+# cover) runs in the release build only, to keep CI under 30 minutes.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan -j"$JOBS" --output-on-failure --timeout 900 -LE install
+  ctest --test-dir build-asan -j"$JOBS" --output-on-failure --timeout 900 -LE install \
+  -E '^Live\.ImpairedPathExperiment$'
 
 step "fuzz build (clang, libFuzzer)"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -90,21 +90,22 @@ for ds in sorted({r.get("dataset") for r in rows.values() if r.get("group") == "
         md.append(f"| {ds} ({r['last']['points'] if 'last' in r else '?'} pts) | {tool_of(r['label'])} "
                   f"| {fmt_s(r)} {err_cell(r)} | {s.get('median_deg', float('nan')):.3f} "
                   f"| {s.get('p90_deg', float('nan')):.3f} | {rr[0]} | {rr[1]} |")
-    if ds == "scene_1m" and ours and "median_s" in ours:
+    if ours and "median_s" in ours:
         peers = [r for r in group if tool_of(r["label"]) in ("pcl", "open3d") and "median_s" in r]
         if peers:
             fastest = min(peers, key=lambda r: r["median_s"])
             sp = fastest["median_s"] / ours["median_s"]
             acc = ours["score"]["median_deg"] / fastest["score"]["median_deg"]
-            results["goals"]["normals"] = {
+            results["goals"][f"normals {ds}"] = {
                 "vs": tool_of(fastest["label"]), "speedup": sp, "goal": 1.5, "met": sp >= 1.5,
                 "median_err_ratio": acc}
 md.append("")
 
 # Orientation
 md += ["## Orientation (k = 12, same scrambled PCA normals in)", "",
-       "`ours mst`: the library's defaults (Hoppe's cost + cross-edge term); `ours mst_hoppe`: "
-       "cross_edge_weight = conflict_weight = 0 (Hoppe's cost alone); `ours mst_vp`: with the "
+       "`ours mst`: the library's defaults (Hoppe's cost; the viewpoint-conflict term needs "
+       "viewpoints, so without them this is Hoppe's cost alone); `ours mst_hoppe`: "
+       "cross_edge_weight = conflict_weight = 0 stated explicitly; `ours mst_vp`: with the "
        "viewpoint pseudo-nodes (thesis eq. 2.3); `ours vp`: flip towards the viewpoint (eq. 2.2). "
        "Open3D and CGAL have no per-point viewpoint variant. "
        "`agree`: fraction with n·n_true > 0; `global`: max(agree, 1 − agree); "

@@ -272,4 +272,19 @@ TEST_F(Cli, CloudBadInputFailsWithTheFileAndWritesNothing) {
     EXPECT_FALSE(fs::exists(dir_ / "out.ply")) << cmd;
   }
   EXPECT_NE(run("cloud normals bad.ply -o out.ply", dir_).out.find("bad.ply"), std::string::npos);
+  // A good cloud with out-of-range options: the message names the option.
+  {
+    std::ofstream good(dir_ / "good.xyz");
+    for (int i = 0; i < 100; ++i) good << i % 10 << ' ' << i / 10 << " 0\n";
+  }
+  for (const auto& [cmd, name] : std::vector<std::pair<std::string, std::string>>{
+           {"cloud normals good.xyz -o out.ply --min-sight-cos 2 --viewpoint 0,0,5",
+            "min_sight_cos"},
+           {"cloud normals good.xyz -o out.ply --adaptive --patience 0", "patience"}}) {
+    const auto r = run(cmd, dir_);
+    EXPECT_NE(r.status, 0) << cmd << "\n" << r.out;
+    EXPECT_NE(r.out.find(name), std::string::npos) << cmd << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out.ply")) << cmd;
+  }
+  ASSERT_EQ(run("cloud normals good.xyz -o out.ply --viewpoint 0,0,5", dir_).status, 0);
 }
