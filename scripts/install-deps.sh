@@ -9,6 +9,7 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev libfmt-dev     # the CLI
   libssl-dev iproute2                            # HMAC-SHA256 (libcrypto), network namespaces
   libeigen3-dev libnanoflann-dev libpng-dev      # point clouds: linear algebra, kd-tree, PNG
+  libsuitesparse-dev                             # dense range: CHOLMOD sparse Cholesky
   clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
 )
 

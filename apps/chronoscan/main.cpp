@@ -7,6 +7,7 @@
 #include "cli_util.hpp"
 #include "cloud_commands.hpp"
 #include "demo.hpp"
+#include "depth_commands.hpp"
 #include "impair_command.hpp"
 #include "net_commands.hpp"
 #include "sync_commands.hpp"
@@ -30,12 +31,14 @@ int main(int argc, char** argv) {
       "0.95\n"
       "  chronoscan cloud normals scan.ply -o normals.ply --adaptive --orient mst+viewpoints\n"
       "  chronoscan cloud mesh scan.ply -o mesh.ply --png mesh.png\n"
+      "  chronoscan depth densify --image img.png --sparse laser.csv --method mrf2 -o dense.pfm\n"
       "Run 'chronoscan <command> --help' for more.");
   chronoscan::cli::add_sync_commands(app);
   CLI::App* sync = app.get_subcommand("sync");
   chronoscan::cli::add_net_commands(*sync);
   chronoscan::cli::add_impair_command(*sync);
   chronoscan::cli::add_cloud_commands(app);
+  chronoscan::cli::add_depth_commands(app);
   chronoscan::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);

@@ -288,3 +288,63 @@ TEST_F(Cli, CloudBadInputFailsWithTheFileAndWritesNothing) {
   }
   ASSERT_EQ(run("cloud normals good.xyz -o out.ply --viewpoint 0,0,5", dir_).status, 0);
 }
+
+TEST_F(Cli, DepthSynthDensifyEvalEndToEnd) {
+  // The thesis's Three Planes (Fig. 5.4): written, densified by mrf2 with a point cloud, and
+  // scored by the sec. 5.8 protocol, whose mrf2 must beat nr at every density.
+  auto r = run("depth synth --scene three-planes --projective --out tp", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  r =
+      run("depth densify --image tp/image.png --sparse tp/sparse.csv --method mrf2 --sigma-c 1 "
+          "--intrinsics tp/intrinsics.txt -o d.pfm --cloud d.ply --json d.json",
+          dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json d = json::parse(slurp(dir_ / "d.json"));
+  EXPECT_TRUE(d["solver"]["converged"].get<bool>()) << d.dump();
+  EXPECT_GE(d["solver"]["linear_solves"].get<int>(), 2) << d.dump();  // projective re-solves
+  const auto cloud = chronoscan::cloud::read_point_cloud((dir_ / "d.ply").string());
+  EXPECT_EQ(cloud.size(), 60u * 40u);
+  EXPECT_TRUE(cloud.has_colors());
+  r =
+      run("depth eval --image tp/image.png --depth-gt tp/truth.pfm --densities 0.04,0.01 "
+          "--sigma-c 1 --seed 3 --json e.json",
+          dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json e = json::parse(slurp(dir_ / "e.json"));
+  ASSERT_EQ(e["results"].size(), 8u) << e.dump();
+  for (double density : {0.04, 0.01}) {
+    double nr = 0, mrf2 = 0;
+    for (const auto& row : e["results"]) {
+      if (row["density"].get<double>() != density) continue;
+      for (const char* k : {"mse", "rmse", "median_abs", "variance", "seconds"})
+        EXPECT_TRUE(row[k].is_number()) << row.dump();
+      if (row["method"] == "nr") nr = row["rmse"].get<double>();
+      if (row["method"] == "mrf2") mrf2 = row["rmse"].get<double>();
+    }
+    EXPECT_LT(mrf2, nr) << "density " << density;
+  }
+}
+
+TEST_F(Cli, DepthBadInputFailsAndWritesNothing) {
+  ASSERT_EQ(run("depth synth --scene dome --out s", dir_).status, 0);
+  ASSERT_EQ(run("depth synth --scene dome --width 30 --out small", dir_).status, 0);
+  std::ofstream(dir_ / "bad.pfm") << "Pf\n10 10\n-1.0\nshort";
+  std::ofstream(dir_ / "empty.csv") << "u,v,range\n";
+  std::ofstream(dir_ / "junk.csv") << "1,2\n";
+  for (const auto& [cmd, what] : std::vector<std::pair<std::string, std::string>>{
+           {"depth densify --image s/image.png --sparse empty.csv -o out.pfm", "no measurement"},
+           {"depth densify --image s/image.png --sparse junk.csv -o out.pfm", "junk.csv:1"},
+           {"depth densify --image s/image.png --sparse bad.pfm -o out.pfm", "bad.pfm"},
+           {"depth densify --image s/image.png --sparse s/sparse.csv --method magic -o out.pfm",
+            "unknown method"},
+           {"depth densify --image s/image.png --sparse s/sparse.csv --lambda-data 0 -o out.pfm",
+            "lambda_data"},
+           {"depth eval --image s/image.png --depth-gt small/truth.pfm", "is 30x40"},
+           {"depth densify --image missing.png --sparse s/sparse.csv -o out.pfm", "missing.png"},
+       }) {
+    const auto r = run(cmd, dir_);
+    EXPECT_NE(r.status, 0) << cmd << "\n" << r.out;
+    EXPECT_NE(r.out.find(what), std::string::npos) << cmd << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out.pfm")) << cmd;
+  }
+}

@@ -364,17 +364,25 @@ TEST_F(Live, QueryOverSocketAndSharedMemory) {
   ASSERT_EQ(run("sync query --socket '" + sock + "' > '" + (dir_ / "q1.json").string() + "'"), 0);
   const json q1 = json::parse(slurp(dir_ / "q1.json"));
   EXPECT_EQ(q1["valid"], true) << q1.dump();
+  auto realtime_ns = [] {
+    timespec ts{};
+    ::clock_gettime(CLOCK_REALTIME, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+  };
+  const double before = realtime_ns();
   ASSERT_EQ(run("sync query --shm '" + shm + "' --json > '" + (dir_ / "q2.json").string() + "'"),
             0);
+  const double after = realtime_ns();
   const json q2 = json::parse(slurp(dir_ / "q2.json"));
   EXPECT_TRUE(q2["server_now"].is_string()) << q2.dump();
-  // The server time it reports is the realtime clock (same machine) within a millisecond.
+  // The server time it reports is the realtime clock (same machine): inside the interval the
+  // query process ran in, within 5 ms (the mapping's error on loopback), however long the
+  // process took to start and exit on a loaded machine.
   const auto server_now = cs::parse_seconds_ns(q2["server_now"].get<std::string>());
   ASSERT_TRUE(server_now.has_value());
-  timespec ts{};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
-  const double real = static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
-  EXPECT_LT(std::fabs(static_cast<double>(*server_now) - real), 50e6);  // includes process start-up
+  const double t = static_cast<double>(*server_now);
+  EXPECT_GT(t, before - 5e6) << "query ran " << (after - before) / 1e6 << " ms";
+  EXPECT_LT(t, after + 5e6) << "query ran " << (after - before) / 1e6 << " ms";
   ASSERT_TRUE(client.wait(20));
   EXPECT_FALSE(fs::exists(sock));  // cleaned up on exit
 }
