@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Fetches the real point clouds and meshes used to check chronoscan::cloud's readers, from
+# Fetches the real point clouds, meshes and images with ground truth used by chronoscan::cloud
+# and chronoscan::depth, from
 # Debian's archive only (see data/README.md for what each file is and its licence):
 #
 #   bash data/fetch.sh            # into data/cache/ (or $CHRONOSCAN_DATA_DIR)
 #
-# apt-get download libcgal-demo python3-pcl, dpkg -x, then the files are copied to
+# apt-get download libcgal-demo python3-pcl python3-skimage, dpkg -x, then the files are copied to
 # <cache>/real/ under stable names and checked against the sha256 sums below. Idempotent:
 # files already present with the right sum are kept and nothing is downloaded. Works as
 # root or not (as root, a missing package list is fetched with apt-get update). Exits
@@ -23,6 +24,8 @@ files=(
   "oni.pwn|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/points_3/oni.pwn|a7e03e17914c57a62ce552fa8f5b812b9fe49adf8ea5e19091c3e388c9280478"
   "oni.ply|libcgal-demo|usr/share/doc/libcgal-dev/data.tar.gz!data/points_3/oni.ply|9f388381125e1289c8041e008c7e6b594426deef06ad41a497d15072c268a9f2"
   "table_scene_lms400.pcd|python3-pcl|usr/share/doc/python3-pcl/examples/pcldata/tutorials/table_scene_lms400.pcd|e285d415641e0d9de695b611db874cc8fe995e8089b77a50d6056d24d8cbcc58"
+  "motorcycle_left.png|python3-skimage|usr/lib/python3/dist-packages/skimage/data/motorcycle_left.png|db18e9c4157617403c3537a6ba355dfeafe9a7eabb6b9b94cb33f6525dd49179"
+  "motorcycle_disp.npz|python3-skimage|usr/lib/python3/dist-packages/skimage/data/motorcycle_disp.npz|2e49c8cebff3fa20359a0cc6880c82e1c03bbb106da81a177218281bc2f113d7"
   "table_scene_mug_stereo_textured.pcd|python3-pcl|usr/share/doc/python3-pcl/examples/pcldata/tutorials/table_scene_mug_stereo_textured.pcd|1a79fe07ce50023699f2b7a1bae37f18174b2495619bf7839d962ac282249334"
 )
 

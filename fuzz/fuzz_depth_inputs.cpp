@@ -1,7 +1,7 @@
 // libFuzzer target: every parser of outside input in chronoscan::depth, chosen by the first
-// byte: PFM, PNG (libpng behind our reader), "u,v,range" CSV and camera intrinsics. Checks
-// that what a reader accepts is consistent (sizes match, PFM re-reads to the same bits) and
-// that failures are the documented exceptions, never a crash.
+// byte: PFM, PNG (libpng behind our reader), "u,v,range" CSV, camera intrinsics, .npy and
+// .npz (ZIP + zlib). Checks that what a reader accepts is consistent (sizes match, values
+// in range) and that failures are the documented exceptions, never a crash.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -12,6 +12,7 @@
 
 #include "chronoscan/depth/camera.hpp"
 #include "chronoscan/depth/image_io.hpp"
+#include "chronoscan/depth/npy.hpp"
 #include "chronoscan/depth/sparse_ranges.hpp"
 
 namespace cd = chronoscan::depth;
@@ -20,7 +21,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (size == 0) return 0;
   const std::string_view bytes(reinterpret_cast<const char*>(data) + 1, size - 1);
   try {
-    switch (data[0] % 4) {
+    switch (data[0] % 6) {
       case 0: {
         const cd::Image img = cd::parse_pfm(bytes, "fuzz.pfm");
         if (!img.validate().empty() || img.empty()) __builtin_trap();
@@ -39,6 +40,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const auto nodes = cd::snap_to_pixels(m, 64, 48, &s);
         if (s.used + s.outside + s.invalid != m.size()) __builtin_trap();
         if (nodes.size() > s.used) __builtin_trap();
+        break;
+      }
+      case 4: {
+        const auto a = cd::parse_npy(bytes, "fuzz.npy");
+        std::size_t n = 1;
+        for (auto d : a.shape) n *= d;
+        if (n != a.data.size()) __builtin_trap();
+        break;
+      }
+      case 5: {
+        const std::string m = cd::zip_member(bytes, "", "fuzz.npz");
+        (void)cd::parse_npy(m, "fuzz.npz");
         break;
       }
       default: {

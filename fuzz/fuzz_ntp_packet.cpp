@@ -74,7 +74,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   params.reference_unix_ns = read_i64(data + 32);
   params.leap = static_cast<std::uint8_t>(p.leap == 3 ? 0 : p.leap);
   const auto reply = net::make_ntp_reply(p, recv, xmit, params);
-  if (reply.has_value() != (p.mode == 3)) __builtin_trap();  // parse_ntp gave VN 1..4, xmt != 0
+  // parse_ntp gave VN 1..4 and xmt != 0; no reply only for other modes or a reply transmit
+  // time that would be zero (an NTP era boundary).
+  if (reply.has_value() != (p.mode == 3 && !net::ntp_from_unix_ns(xmit).is_zero()))
+    __builtin_trap();
   if (reply) {
     std::uint8_t wire[net::kNtpHeaderSize];
     net::encode_ntp(*reply, wire, sizeof wire);

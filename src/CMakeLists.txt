@@ -31,9 +31,10 @@ find_library(CHRONOSCAN_CHOLMOD_LIBRARY cholmod)
 find_path(CHRONOSCAN_CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse)
 file(GLOB CHRONOSCAN_DEPTH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/depth/*.cpp)
 find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
 chronoscan_library(depth SOURCES ${CHRONOSCAN_DEPTH_SOURCES}
                    DEPS Eigen3::Eigen chronoscan::cloud chronoscan::common
-                   PRIVATE_DEPS Threads::Threads PNG::PNG)
+                   PRIVATE_DEPS Threads::Threads PNG::PNG ZLIB::ZLIB)
 if(CHRONOSCAN_CHOLMOD_LIBRARY AND CHRONOSCAN_CHOLMOD_INCLUDE)
   target_compile_definitions(chronoscan_depth PRIVATE CHRONOSCAN_HAVE_CHOLMOD=1)
   target_include_directories(chronoscan_depth PRIVATE ${CHRONOSCAN_CHOLMOD_INCLUDE})

@@ -12,6 +12,7 @@
 #include "chronoscan/depth/densify.hpp"
 #include "chronoscan/depth/image_io.hpp"
 #include "chronoscan/depth/metrics.hpp"
+#include "chronoscan/depth/npy.hpp"
 #include "chronoscan/depth/synthetic.hpp"
 #include "cli_util.hpp"
 
@@ -47,7 +48,11 @@ struct MethodArgs {
     c->add_option("--sigma-l", p.mrf2.sigma_l, "laser sensor model: radius, pixels");
     c->add_option("--nrc-sigma-d", p.nrc.sigma_d, "nrc: distance scale, node spacings (eq. 5.2)");
     c->add_option("--nrc-sigma-c", p.nrc.sigma_c, "nrc: colour scale, colour std devs (eq. 5.2)");
-    c->add_option("--solver", solver, "mrf: auto, cholesky or cg");
+    c->add_option("--anchor", p.mrf2.anchor_weight,
+                  "mrf: pull towards the nearest measurement, fraction of lambda_data");
+    c->add_option("--solver", solver,
+                  "mrf: auto, cholesky, cg or mg-cg (multigrid-preconditioned)");
+    c->add_option("--cg-tolerance", p.mrf2.cg_tolerance, "mrf: relative residual to stop CG at");
     c->add_option("--threads", p.threads, "threads (0 = all cores)");
   }
   cd::DensifyParams finish() const {
@@ -62,9 +67,13 @@ struct MethodArgs {
       s = cd::MrfSolver::kCholesky;
     else if (solver == "cg")
       s = cd::MrfSolver::kCg;
+    else if (solver == "mg-cg")
+      s = cd::MrfSolver::kMgCg;
     else
-      throw Error("--solver must be auto, cholesky or cg, not '" + solver + "'");
+      throw Error("--solver must be auto, cholesky, cg or mg-cg, not '" + solver + "'");
     q.mrf1.solver = q.mrf2.solver = s;
+    q.mrf1.cg_tolerance = p.mrf2.cg_tolerance;
+    q.mrf1.anchor_weight = p.mrf2.anchor_weight;
     for (const auto* o : {&q.mrf1, &q.mrf2})
       if (auto m = o->validate(); !m.empty()) throw Error(m);
     return q;
@@ -89,6 +98,7 @@ json summary_json(const cd::MrfSummary& s) {
           {"memory_bytes", s.memory_bytes},
           {"linear_solves", s.linear_solves},
           {"cg_iterations", s.cg_iterations},
+          {"multigrid_levels", s.multigrid_levels},
           {"relative_residual", s.residual},
           {"projective_change", s.projective_change},
           {"seconds_assemble", s.seconds_assemble},
@@ -248,6 +258,7 @@ void run_eval(const EvalArgs& a) {
                   {"seconds", r.seconds},
                   {"measured_pixels", nodes.size()},
                   {"scored_pixels", e.pixels}};
+      row["missing_pixels"] = e.missing;
       if (r.solver) row["solver"] = summary_json(*r.solver);
       results.push_back(row);
       fmt::print("{:>8} {:>6} {:>10.4f} {:>10.5f} {:>10.4f} {:>10.5f} {:>8.3f}\n", d,
@@ -260,6 +271,44 @@ void run_eval(const EvalArgs& a) {
         json{{"image", a.image}, {"truth", a.truth}, {"seed", a.seed}, {"results", results}}.dump(
             2) +
             "\n");
+}
+
+// ---- depth middlebury ----
+// Middlebury 2014 disparity (pixels, +inf or NaN = unknown) to range: Z = f B / (d + doffs),
+// range = Z |K^-1 (u, v, 1)|. Defaults: Motorcycle at the quarter size skimage ships.
+struct MiddleburyArgs {
+  std::string disparity, image, out;
+  double f = 994.978, baseline = 0.193001, doffs = 31.086, cx = 311.193, cy = 254.877;
+};
+
+void run_middlebury(const MiddleburyArgs& a) {
+  const cd::Image disp = cd::npy_to_image(cd::read_npy(a.disparity), a.disparity);
+  const cd::Image image = cd::read_image(a.image);
+  if (image.width != disp.width || image.height != disp.height)
+    throw Error(fmt::format("{} is {}x{} but {} is {}x{}", a.disparity, disp.width, disp.height,
+                            a.image, image.width, image.height));
+  const cd::PinholeCamera cam{a.f, a.f, a.cx, a.cy};
+  if (auto m = cam.validate(); !m.empty()) throw Error(m);
+  cd::Image depth = cd::unknown_range(disp.width, disp.height), range = depth;
+  std::size_t known = 0;
+  for (int y = 0; y < disp.height; ++y)
+    for (int x = 0; x < disp.width; ++x) {
+      const double d = disp.at(x, y);
+      if (!std::isfinite(d) || d + a.doffs <= 0) continue;
+      const double z = a.f * a.baseline / (d + a.doffs);
+      depth.at(x, y) = static_cast<float>(z);
+      range.at(x, y) = static_cast<float>(cam.range_from_depth(x, y, z));
+      ++known;
+    }
+  common::StagedDirectory dir(a.out);
+  cd::write_png(dir.path("image.png"), image);
+  cd::write_pfm(dir.path("depth.pfm"), depth);
+  cd::write_pfm(dir.path("range.pfm"), range);
+  common::write_file_atomically(dir.path("intrinsics.txt"),
+                                fmt::format("{} {} {} {}\n", cam.fx, cam.fy, cam.cx, cam.cy));
+  dir.commit();
+  fmt::print("{}: {}x{}, {} pixels with ground truth ({:.1f} %)\n", a.out, disp.width, disp.height,
+             known, 100.0 * known / disp.pixels());
 }
 
 }  // namespace
@@ -285,6 +334,26 @@ void add_depth_commands(CLI::App& app) {
   s->add_option("--stripe-step", sa->o.stripe_step, "columns between measurements on a stripe");
   s->add_flag("--projective", sa->o.projective, "render through a pinhole camera");
   s->callback([sa] { run_synth(*sa); });
+
+  auto ma = std::make_shared<MiddleburyArgs>();
+  auto* mb = depth->add_subcommand(
+      "middlebury", "Middlebury disparity (.npy/.npz) to range ground truth and intrinsics");
+  mb->add_option("--disparity", ma->disparity,
+                 "disparity, pixels (.npy or .npz; inf/NaN = unknown)")
+      ->required();
+  mb->add_option("--image", ma->image, "the left image")->required();
+  mb->add_option("--out", ma->out, "output directory: image.png range.pfm depth.pfm intrinsics.txt")
+      ->required();
+  mb->add_option("--f", ma->f, "focal length, pixels");
+  mb->add_option("--baseline", ma->baseline, "baseline, metres");
+  mb->add_option("--doffs", ma->doffs, "disparity offset, pixels");
+  mb->add_option("--cx", ma->cx, "principal point x, pixels");
+  mb->add_option("--cy", ma->cy, "principal point y, pixels");
+  mb->footer(
+      "Example (after data/fetch.sh; the defaults are Motorcycle's, quarter size):\n"
+      "  chronoscan depth middlebury --disparity data/cache/real/motorcycle_disp.npz "
+      "--image data/cache/real/motorcycle_left.png --out moto");
+  mb->callback([ma] { run_middlebury(*ma); });
 
   auto da = std::make_shared<DensifyArgs>();
   auto* d = depth->add_subcommand("densify", "A dense range image from an image and sparse ranges");

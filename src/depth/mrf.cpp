@@ -12,6 +12,7 @@
 #include "chronoscan/cloud/parallel.hpp"
 #include "chronoscan/depth/edges.hpp"
 #include "chronoscan/depth/interpolation.hpp"
+#include "multigrid.hpp"
 
 #ifdef CHRONOSCAN_HAVE_CHOLMOD
 #include <Eigen/CholmodSupport>
@@ -37,11 +38,6 @@ int band_of(int d, bool vertical) {     // d in [-4, 4] \ {0}
   const int k = d < 0 ? d + 4 : d + 3;  // -4..-1 -> 0..3, 1..4 -> 4..7
   return 1 + (vertical ? 8 : 0) + k;
 }
-
-// Weak pull towards the initial (nearest-node) ranges, relative to the data weight: keeps A
-// positive definite where image edges cut a region off from every measurement (the colour
-// weights are then ~1e-100, not 0), and sets such a region to its nearest node's range.
-constexpr double kAnchor = 1e-9;
 
 // One second-order row per pixel and direction: coefficients on the five nodes
 // i-2s .. i+2s (index 2 = the pixel itself).
@@ -185,8 +181,12 @@ void assemble(const Problem& P, const SecondOrderRows& rows, const MrfOptions& o
           for (int x = 0; x < P.w; ++x) {
             const std::size_t p = static_cast<std::size_t>(y) * P.w + x;
             // Data (eq. 5.21) and the anchor.
-            A->band[0][p] += P.data_weight[p] + kAnchor * o.lambda_data;
-            A->b[p] += P.data_weight[p] * P.data_value[p] + kAnchor * o.lambda_data * P.anchor[p];
+            // Weak pull towards the nearest-node ranges (options.anchor_weight): keeps A
+            // positive definite where edges cut a region off from every measurement (the
+            // colour weights are then ~1e-100, not 0) and gives such a region that range.
+            const double anchor = o.anchor_weight * o.lambda_data;
+            A->band[0][p] += P.data_weight[p] + anchor;
+            A->b[p] += P.data_weight[p] * P.data_value[p] + anchor * P.anchor[p];
             // First order (eq. 5.9), each 4-neighbour edge once.
             if (l1 > 0) {
               if (x + 1 < P.w) {
@@ -388,6 +388,34 @@ class Cholesky {
 #endif
 };
 
+// The full symmetric A in compressed rows, for the multigrid hierarchy.
+detail::RowMat to_row_major(const BandMatrix& A) {
+  detail::RowMat m(static_cast<int>(A.n), static_cast<int>(A.n));
+  std::vector<int> counts(A.n);
+  for (std::size_t p = 0; p < A.n; ++p) {
+    const int x = static_cast<int>(p % A.w), y = static_cast<int>(p / A.w);
+    int c = 0;
+    for (int b = 0; b < kBands; ++b) {
+      const int xx = x + kDx[b], yy = y + kDy[b];
+      c += xx >= 0 && xx < A.w && yy >= 0 && yy < A.h;
+    }
+    counts[p] = c;
+  }
+  m.reserve(counts);
+  for (std::size_t p = 0; p < A.n; ++p) {
+    const int x = static_cast<int>(p % A.w), y = static_cast<int>(p / A.w);
+    // Columns in increasing order: vertical -4..-1, horizontal -4..-1, diagonal, +1..+4, ...
+    static constexpr int order[kBands] = {9, 10, 11, 12, 1, 2, 3, 4, 0, 5, 6, 7, 8, 13, 14, 15, 16};
+    for (int b : order) {
+      const int xx = x + kDx[b], yy = y + kDy[b];
+      if (xx < 0 || xx >= A.w || yy < 0 || yy >= A.h) continue;
+      m.insert(static_cast<int>(p), yy * A.w + xx) = A.band[b][p];
+    }
+  }
+  m.makeCompressed();
+  return m;
+}
+
 double residual_norm(const BandMatrix& A, const std::vector<double>& x, unsigned threads) {
   std::vector<double> q;
   multiply(A, x, &q, threads);
@@ -472,9 +500,11 @@ std::string MrfOptions::validate() const {
   if (max_projective_iterations < 0 || max_projective_iterations > 100)
     return "max_projective_iterations must be in [0, 100]";
   if (!(projective_tolerance > 0)) return "projective_tolerance must be > 0";
+  if (!(anchor_weight > 0 && anchor_weight < 1)) return "anchor_weight must be in (0, 1)";
   if (!(cg_tolerance > 0 && cg_tolerance < 1)) return "cg_tolerance must be in (0, 1)";
   if (cg_max_iterations < 1) return "cg_max_iterations must be >= 1";
-  if (solver != MrfSolver::kAuto && solver != MrfSolver::kCholesky && solver != MrfSolver::kCg)
+  if (solver != MrfSolver::kAuto && solver != MrfSolver::kCholesky && solver != MrfSolver::kCg &&
+      solver != MrfSolver::kMgCg)
     return "solver is not an MrfSolver";
   return {};
 }
@@ -528,14 +558,38 @@ MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOpt
   }
   const bool use_cg =
       o.solver == MrfSolver::kCg || (o.solver == MrfSolver::kAuto && P.n > o.auto_cholesky_max);
-  sum.solver = use_cg ? "cg" : Cholesky::name();
+  const bool use_mg = o.solver == MrfSolver::kMgCg;
+  sum.solver = use_cg ? "cg" : use_mg ? "mg-cg" : Cholesky::name();
+  std::size_t mg_nonzeros = 0;
   std::vector<double> x = P.anchor;  // warm start: nearest measured range
   Cholesky chol;
   std::size_t factor_nnz = 0;
   bool all_ok = true;
   auto solve = [&]() {
     ++sum.linear_solves;
-    if (use_cg) {
+    if (use_mg) {
+      auto ts = Clock::now();
+      const detail::RowMat M = to_row_major(A);
+      detail::Multigrid mg;
+      mg.setup(M, P.w, P.h, detail::MultigridOptions{});
+      sum.multigrid_levels = mg.levels();
+      mg_nonzeros = std::max(mg_nonzeros, mg.nonzeros());
+      sum.seconds_factor += since(ts);
+      ts = Clock::now();
+      Eigen::VectorXd xv =
+          Eigen::Map<const Eigen::VectorXd>(x.data(), static_cast<Eigen::Index>(P.n));
+      const Eigen::VectorXd bv =
+          Eigen::Map<const Eigen::VectorXd>(A.b.data(), static_cast<Eigen::Index>(P.n));
+      double rel = 0;
+      sum.cg_iterations += detail::pcg(M, bv, &xv, mg, o.cg_tolerance, o.cg_max_iterations, &rel);
+      x.assign(xv.data(), xv.data() + xv.size());
+      sum.seconds_solve += since(ts);
+      if (!(rel <= o.cg_tolerance)) {
+        all_ok = false;
+        sum.message = "mg-cg stopped at " + std::to_string(o.cg_max_iterations) +
+                      " iterations with relative residual " + std::to_string(rel);
+      }
+    } else if (use_cg) {
       const auto ts = Clock::now();
       double rel = 0;
       sum.cg_iterations += solve_cg(A, &x, o, &rel, o.threads);
@@ -571,7 +625,9 @@ MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOpt
   sum.residual = residual_norm(A, x, o.threads);
   sum.converged = all_ok;
   sum.memory_bytes = sum.nonzeros * (sizeof(double)) + factor_nnz * sizeof(double) +
-                     (use_cg ? 5 * P.n * sizeof(double) : 0);
+                     (use_cg ? 5 * P.n * sizeof(double) : 0) +
+                     mg_nonzeros * (sizeof(double) + sizeof(int)) +
+                     (use_mg ? 8 * P.n * sizeof(double) : 0);
   out.range = Image(P.w, P.h, 1);
   for (std::size_t i = 0; i < P.n; ++i)
     out.range.data[i] = all_ok ? static_cast<float>(x[i]) : std::numeric_limits<float>::quiet_NaN();

@@ -217,6 +217,10 @@ std::optional<NtpPacket> make_ntp_reply(const NtpPacket& request, std::int64_t r
   reply.origin = request.transmit;
   reply.receive = ntp_from_unix_ns(recv_unix_ns);
   reply.transmit = ntp_from_unix_ns(xmit_unix_ns);
+  // A zero transmit timestamp means "no timestamp" (RFC 5905): at the one instant per era
+  // whose NTP time is 0.0 (next: 2036-02-07 06:28:16 UTC) no valid reply exists; the client
+  // retries. Found by fuzz_ntp_packet.
+  if (reply.transmit.is_zero()) return std::nullopt;
   return reply;
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,7 @@
 #include "chronoscan/depth/image_io.hpp"
 #include "chronoscan/depth/interpolation.hpp"
 #include "chronoscan/depth/metrics.hpp"
+#include "chronoscan/depth/npy.hpp"
 #include "chronoscan/depth/sparse_ranges.hpp"
 
 namespace cd = chronoscan::depth;
@@ -235,4 +237,124 @@ TEST(DepthSampling, DensityAndDeterminism) {
   EXPECT_NE(a.pixel, c.pixel);
   for (auto p : a.pixel) EXPECT_GE(p, 100u);  // never an unknown pixel
   EXPECT_THROW(cd::sample_measurements(t, 0, 1), std::invalid_argument);
+}
+
+namespace {
+
+std::string npy_bytes(const std::string& descr, const std::string& shape, bool fortran,
+                      const std::string& payload) {
+  std::string h = "{'descr': '" + descr + "', 'fortran_order': " + (fortran ? "True" : "False") +
+                  ", 'shape': " + shape + ", }";
+  while ((10 + h.size() + 1) % 64 != 0) h += ' ';
+  h += '\n';
+  std::string b("\x93NUMPY\x01\x00", 8);
+  b += static_cast<char>(h.size() & 0xff);
+  b += static_cast<char>(h.size() >> 8);
+  return b + h + payload;
+}
+
+std::string floats(std::initializer_list<float> v) {
+  std::string s;
+  for (float f : v) s.append(reinterpret_cast<const char*>(&f), 4);  // little-endian host
+  return s;
+}
+
+void put32(std::string* s, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) s->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+void put16(std::string* s, std::uint16_t v) {
+  s->push_back(static_cast<char>(v & 0xff));
+  s->push_back(static_cast<char>(v >> 8));
+}
+
+// A one-member ZIP with the member stored (method 0); CRC left 0 (not checked).
+std::string stored_zip(const std::string& name, const std::string& data) {
+  const auto size = static_cast<std::uint32_t>(data.size());
+  const auto nlen = static_cast<std::uint16_t>(name.size());
+  // Fields shared by the local header and the central directory entry, from "version
+  // needed" to the extra-field length: version, flags, method, time, date, crc, sizes.
+  auto shared = [&](std::string* z) {
+    for (std::uint16_t v : {std::uint16_t{20}, std::uint16_t{0}, std::uint16_t{0}}) put16(z, v);
+    for (std::uint32_t v : {0u, 0u, size, size}) put32(z, v);
+    put16(z, nlen);
+    put16(z, 0);
+  };
+  std::string z;
+  put32(&z, 0x04034b50);
+  shared(&z);
+  z += name + data;
+  const auto cd = static_cast<std::uint32_t>(z.size());
+  put32(&z, 0x02014b50);
+  put16(&z, 20);  // version made by
+  shared(&z);
+  for (int k = 0; k < 3; ++k) put16(&z, 0);  // comment length, disk, internal attributes
+  put32(&z, 0);                              // external attributes
+  put32(&z, 0);                              // local header offset
+  z += name;
+  const auto cd_size = static_cast<std::uint32_t>(z.size()) - cd;
+  put32(&z, 0x06054b50);
+  for (std::uint16_t v : {std::uint16_t{0}, std::uint16_t{0}, std::uint16_t{1}, std::uint16_t{1}})
+    put16(&z, v);
+  put32(&z, cd_size);
+  put32(&z, cd);
+  put16(&z, 0);
+  return z;
+}
+
+}  // namespace
+
+TEST(DepthNpy, ArraysAndArchives) {
+  const auto a = cd::parse_npy(npy_bytes("<f4", "(2, 3)", false, floats({1, 2, 3, 4, 5, 6})), "a");
+  ASSERT_EQ(a.shape, (std::vector<std::size_t>{2, 3}));
+  EXPECT_EQ(a.data, (std::vector<float>{1, 2, 3, 4, 5, 6}));
+  // Fortran order is transposed into row-major.
+  const auto f = cd::parse_npy(npy_bytes("<f4", "(2, 3)", true, floats({1, 4, 2, 5, 3, 6})), "f");
+  EXPECT_EQ(f.data, (std::vector<float>{1, 2, 3, 4, 5, 6}));
+  const auto img = cd::npy_to_image(a);
+  EXPECT_EQ(img.width, 3);
+  EXPECT_EQ(img.height, 2);
+  EXPECT_EQ(img.at(2, 1), 6.0f);
+  // A stored member of a ZIP.
+  const std::string z = stored_zip("arr_0.npy", npy_bytes("<f4", "(1, 2)", false, floats({7, 8})));
+  const auto m = cd::parse_npy(cd::zip_member(z, "", "z.npz"), "z.npz");
+  EXPECT_EQ(m.data, (std::vector<float>{7, 8}));
+  EXPECT_THROW(cd::zip_member(z, "other.npy", "z.npz"), cd::DepthIoError);
+  for (const std::string& bad :
+       {std::string("nope"), npy_bytes("<i8", "(2,)", false, std::string(16, '\0')),
+        npy_bytes("<f4", "(2, 3)", false, floats({1, 2})),
+        npy_bytes("<f4", "(100000, 100000)", false, ""), npy_bytes("<f4", "(2, -3)", false, "")}) {
+    EXPECT_THROW(cd::parse_npy(bad, "bad.npy"), cd::DepthIoError);
+  }
+  for (std::size_t cut : {0u, 10u, 40u}) {
+    EXPECT_THROW(cd::zip_member(z.substr(0, cut), "", "cut.npz"), cd::DepthIoError) << cut;
+  }
+  EXPECT_THROW(cd::npy_to_image(cd::parse_npy(npy_bytes("<f4", "(2,)", false, floats({1, 2})))),
+               cd::DepthIoError);
+}
+
+TEST(DepthNpy, MiddleburyMotorcycleFromDebian) {
+  // data/fetch.sh's copy of python3-skimage's motorcycle_disp.npz (deflate): skipped without.
+  const char* env = std::getenv("CHRONOSCAN_DATA_DIR");
+  const fs::path dir =
+      (env ? fs::path(env)
+           : fs::path(__FILE__).parent_path().parent_path().parent_path() / "data" / "cache") /
+      "real";
+  const fs::path file = dir / "motorcycle_disp.npz";
+  if (!fs::exists(file)) GTEST_SKIP() << file << " not fetched (bash data/fetch.sh)";
+  const auto a = cd::read_npy(file.string());
+  ASSERT_EQ(a.shape, (std::vector<std::size_t>{500, 741}));
+  EXPECT_EQ(a.dtype, "<f4");
+  std::size_t finite = 0;
+  float lo = 1e9f, hi = -1e9f;
+  for (float v : a.data) {
+    if (!std::isfinite(v)) continue;
+    ++finite;
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  std::printf("[ motorcycle ] %zu of %zu disparities known, %.2f..%.2f px\n", finite, a.data.size(),
+              lo, hi);
+  EXPECT_GT(finite, a.data.size() / 2);
+  EXPECT_GT(lo, 0.0f);
+  EXPECT_LT(hi, 300.0f);
 }

@@ -29,6 +29,13 @@ double column_band_error(const cd::Image& est, const cd::Image& truth, int x0, i
   return s / n;
 }
 
+double max_difference(const cd::Image& a, const cd::Image& b) {
+  double worst = 0;
+  for (std::size_t i = 0; i < a.pixels(); ++i)
+    worst = std::max(worst, static_cast<double>(std::abs(a.data[i] - b.data[i])));
+  return worst;
+}
+
 cd::MrfOptions second_order() {
   cd::MrfOptions o;
   o.lambda_data = 0.7;
@@ -129,13 +136,47 @@ TEST(Mrf, CholeskyAndConjugateGradientsAgree) {
   ASSERT_TRUE(a.summary.converged) << a.summary.message;
   ASSERT_TRUE(b.summary.converged) << b.summary.message;
   EXPECT_GT(b.summary.cg_iterations, 0);
-  double worst = 0;
-  for (std::size_t i = 0; i < a.range.pixels(); ++i)
-    worst = std::max(worst, static_cast<double>(std::abs(a.range.data[i] - b.range.data[i])));
+  const double worst = max_difference(a.range, b.range);
   std::printf("[ solvers ] %s vs cg (%d iterations): max difference %.2e m\n",
               a.summary.solver.c_str(), b.summary.cg_iterations, worst);
   EXPECT_LT(worst, 1e-4);
   EXPECT_LT(a.summary.residual, 1e-8);
+}
+
+TEST(Mrf, MultigridCgMatchesCholeskyInFarFewerIterationsThanJacobi) {
+  // 200 x 120 pixels: a multigrid hierarchy of 3 levels below the 4000-unknown coarsest.
+  cd::SyntheticOptions so;
+  so.width = 200;
+  so.height = 120;
+  so.stripe_spacing = 10;
+  so.stripe_step = 5;
+  for (const bool dome : {true, false}) {
+    const auto s = dome ? cd::dome(so) : cd::three_planes(so);
+    cd::MrfOptions o = second_order();
+    o.lambda_1st = 0.05;
+    o.solver = cd::MrfSolver::kCholesky;
+    const auto a = cd::solve_mrf(s.image, s.nodes, o);
+    o.solver = cd::MrfSolver::kMgCg;
+    o.cg_tolerance = 1e-9;
+    const auto c = cd::solve_mrf(s.image, s.nodes, o);
+    o.solver = cd::MrfSolver::kCg;
+    const auto j = cd::solve_mrf(s.image, s.nodes, o);
+    ASSERT_TRUE(j.summary.converged) << j.summary.message;
+    ASSERT_TRUE(a.summary.converged) << a.summary.message;
+    ASSERT_TRUE(c.summary.converged) << c.summary.message;
+    EXPECT_EQ(c.summary.solver, "mg-cg");
+    EXPECT_GE(c.summary.multigrid_levels, 3);
+    double worst = 0;
+    for (std::size_t i = 0; i < a.range.pixels(); ++i)
+      worst = std::max(worst, static_cast<double>(std::abs(a.range.data[i] - c.range.data[i])));
+    std::printf(
+        "[ multigrid ] %s: %d levels, %d iterations to 1e-9 (Jacobi-CG: %d), max "
+        "difference to %s %.2e m\n",
+        dome ? "dome" : "three planes", c.summary.multigrid_levels, c.summary.cg_iterations,
+        j.summary.cg_iterations, a.summary.solver.c_str(), worst);
+    EXPECT_LT(worst, 1e-4);
+    EXPECT_LT(c.summary.cg_iterations, j.summary.cg_iterations / 4);
+  }
 }
 
 TEST(Mrf, ProjectiveIterationRecoversATrue3dPlane) {

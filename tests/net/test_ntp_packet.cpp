@@ -452,6 +452,13 @@ TEST(NtpServer, DropsWhatIsNotAClientRequest) {
   auto zero = client_request(4, 3);
   zero.transmit = {};
   EXPECT_FALSE(net::make_ntp_reply(zero, kNow, kNow, {}));
+  // No reply whose own transmit timestamp would read as "none": the instant NTP 0.0 of era 1
+  // (2036-02-07 06:28:16 UTC), and of era 0 (1900-01-01).
+  const std::int64_t era1 = (std::int64_t{1} << 32) * 1'000'000'000 - 2'208'988'800'000'000'000;
+  EXPECT_TRUE(net::ntp_from_unix_ns(era1).is_zero());
+  EXPECT_FALSE(net::make_ntp_reply(client_request(4, 3), kNow, era1, {}));
+  EXPECT_FALSE(net::make_ntp_reply(client_request(4, 3), kNow, -2'208'988'800'000'000'000, {}));
+  EXPECT_TRUE(net::make_ntp_reply(client_request(4, 3), kNow, era1 + 1, {}));
 }
 
 TEST(NtpServer, InvalidParamsAreAPreconditionViolation) {

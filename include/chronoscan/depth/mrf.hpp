@@ -34,9 +34,10 @@
 namespace chronoscan::depth {
 
 enum class MrfSolver {
-  kAuto,      ///< kCholesky up to auto_cholesky_max unknowns, kCg above (see docs/depth.md)
+  kAuto,      ///< kCholesky up to auto_cholesky_max unknowns, kCg above (docs/depth.md)
   kCholesky,  ///< sparse Cholesky, symbolic analysis once per pattern
   kCg,        ///< conjugate gradients, Jacobi-preconditioned, warm-started
+  kMgCg,      ///< conjugate gradients preconditioned by a multigrid V-cycle, warm-started
 };
 
 struct MrfOptions {
@@ -55,6 +56,9 @@ struct MrfOptions {
   // Projective model (sec. 5.5.1), used when a camera is given.
   int max_projective_iterations = 5;   ///< re-solves after the affine solution
   double projective_tolerance = 1e-4;  ///< stop when max |r_m - r_{m-1}| / r < this
+  double anchor_weight = 1e-4;  ///< pull towards the nearest measured range, as a fraction of
+                                ///< lambda_data, on every pixel: keeps A positive definite
+                                ///< where edges isolate a region from every measurement
   // Solver.
   MrfSolver solver = MrfSolver::kAuto;
   std::size_t auto_cholesky_max = 20000;  ///< kAuto: largest problem factorised, pixels
@@ -73,7 +77,8 @@ struct MrfSummary {
   std::size_t nonzeros = 0;               ///< of A (both triangles)
   std::size_t memory_bytes = 0;           ///< matrix + factor (or CG vectors), measured where known
   int linear_solves = 0;                  ///< 1 (affine) or 1 + projective iterations
-  int cg_iterations = 0;                  ///< kCg: total over all solves
+  int cg_iterations = 0;                  ///< kCg, kMgCg: total over all solves
+  int multigrid_levels = 0;               ///< kMgCg
   double residual = 0;                    ///< |A r - b| / |b| of the last solve
   std::vector<double> projective_change;  ///< max relative range change per re-solve
   double seconds_assemble = 0, seconds_factor = 0, seconds_solve = 0;

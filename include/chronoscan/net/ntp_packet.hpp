@@ -98,7 +98,8 @@ struct NtpServerParams {
 /// version and poll copied from the request, origin = request.transmit, receive and
 /// transmit from our receive/send times, the rest from `params`. Returns nullopt (drop)
 /// for a request that is not client mode (symmetric modes need peer state this server
-/// does not keep), has a version outside 1..4, or a zero transmit timestamp. Throws
+/// does not keep), has a version outside 1..4, or a zero transmit timestamp, and when the
+/// reply's own transmit timestamp would be zero (xmit_unix_ns at an NTP era boundary). Throws
 /// std::invalid_argument for params with leap > 3 or stratum outside 1..16.
 std::optional<NtpPacket> make_ntp_reply(const NtpPacket& request, std::int64_t recv_unix_ns,
                                         std::int64_t xmit_unix_ns, const NtpServerParams& params);
