@@ -25,7 +25,10 @@ step "tests (release)"
 ctest --test-dir build -j"$JOBS" --output-on-failure --timeout 600
 
 step "sanitizer build (address,undefined)"
+# -O1 -g1 (line tables): reports keep file:line, and the Eigen-heavy sources compile in
+# about half the time of -O2 -g.
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
   -DCHRONOSCAN_SANITIZE=address,undefined -DCHRONOSCAN_BUILD_BENCH=OFF
 cmake --build build-asan -j"$JOBS"
 
@@ -38,6 +41,7 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:ha
 
 step "fuzz build (clang, libFuzzer)"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
   -DCHRONOSCAN_BUILD_FUZZ=ON -DCHRONOSCAN_SANITIZE=address,undefined \
   -DCHRONOSCAN_BUILD_APPS=OFF -DCHRONOSCAN_BUILD_TESTS=OFF -DCHRONOSCAN_BUILD_BENCH=OFF
 cmake --build build-fuzz -j"$JOBS"
