@@ -5,3 +5,5 @@ chronoscan_executable(chronoscan-bench-cloud SOURCES bench_cloud.cpp
                       DEPS chronoscan::cloud benchmark::benchmark)
 chronoscan_executable(chronoscan-bench-depth SOURCES bench_depth.cpp
                       DEPS chronoscan::depth benchmark::benchmark)
+chronoscan_executable(chronoscan-bench-laser SOURCES bench_laser.cpp
+                      DEPS chronoscan::laser benchmark::benchmark)

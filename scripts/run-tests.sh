@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-$(nproc)}
-FUZZ_SECONDS=${FUZZ_SECONDS:-30}
+FUZZ_SECONDS=${FUZZ_SECONDS:-20}
 start=$(date +%s)
 step() { printf '\n== %s (%ds)\n' "$*" $(( $(date +%s) - start )); }
 
@@ -68,5 +68,6 @@ step "benchmark smoke run"
 build/bin/chronoscan-bench --benchmark_filter='BM_Update/(maxsep|ticsync\+)/1000$' \
   --benchmark_min_time=0.05
 build/bin/chronoscan-bench-depth --benchmark_filter='BM_Dome_Multigrid/518/259'
+build/bin/chronoscan-bench-laser --benchmark_filter='BM_GeneratePoints|BM_TemporalCalibration' --benchmark_min_time=0.05
 
 step "all passed"

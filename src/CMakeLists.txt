@@ -47,3 +47,12 @@ if(CHRONOSCAN_CHOLMOD_LIBRARY AND CHRONOSCAN_CHOLMOD_INCLUDE)
 else()
   message(STATUS "chronoscan depth: CHOLMOD not found, Eigen's SimplicialLLT instead")
 endif()
+
+# The nodding laser (thesis ch. 3): raw log, simulator, calibrations, point generation.
+# Eigen and the cloud module's PointCloud in the headers; nlohmann_json (header-only) for the
+# calibration file, privately.
+find_package(nlohmann_json REQUIRED)
+file(GLOB CHRONOSCAN_LASER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/laser/*.cpp)
+chronoscan_library(laser SOURCES ${CHRONOSCAN_LASER_SOURCES}
+                   DEPS Eigen3::Eigen chronoscan::cloud chronoscan::common
+                   PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json)

@@ -22,6 +22,7 @@ if(TARGET chronoscan_net)
 endif()
 chronoscan_module_tests(cloud)
 chronoscan_module_tests(depth JPEG::JPEG)  # the JPEG test encodes its inputs with libjpeg
+chronoscan_module_tests(laser)
 if(TARGET chronoscan-tests-common)
   # The CLI's SVG plot writer has no library of its own; its tests live with common's.
   target_sources(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps/chronoscan/svg_plot.cpp)

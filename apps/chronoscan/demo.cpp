@@ -1,7 +1,8 @@
 // `chronoscan demo`: the whole system on built-in data, written to ./chronoscan-demo/.
 // Stage 1: clock synchronisation with TICSync+ against its peers. Stage 2: the time
 // service live on loopback. Stage 3: surface reconstruction of the Stanford bunny.
-// Stage 4: dense range from sparse laser and an image on Middlebury Motorcycle.
+// Stage 4: dense range from sparse laser and an image on Middlebury Motorcycle. Stage 5:
+// the nodding laser, calibrated, its cloud reconstructed as a surface.
 #include "demo.hpp"
 
 #include <fmt/core.h>
@@ -25,6 +26,7 @@
 #include "cli_util.hpp"
 #include "cloud_evaluation.hpp"
 #include "depth_demo.hpp"
+#include "laser_demo.hpp"
 #include "live_experiment.hpp"
 #include "mesh_render.hpp"
 #include "svg_plot.hpp"
@@ -43,6 +45,8 @@ struct DemoArgs {
   std::string bunny = "data/cache/real/bunny00.off";  // from data/fetch.sh
   bool depth = true;
   DepthStageOptions depth_options;
+  bool laser = true;
+  LaserStageOptions laser_options;
 };
 
 // Two clocks on a robot LAN: the client runs 60 PPM fast and 250 ms ahead; NTP steps it
@@ -443,6 +447,11 @@ void run_demo(const DemoArgs& a) {
   DepthStageOptions dopt = a.depth_options;
   dopt.seed = a.seed;
   const bool depth = a.depth && run_depth_stage(dopt, dir, summary);
+  if (a.laser) {
+    LaserStageOptions lopt = a.laser_options;
+    lopt.seed = a.seed;
+    run_laser_stage(lopt, dir, summary);
+  }
   common::write_file_atomically(dir.path("summary.json"), summary.dump(2) + "\n");
   common::write_file_atomically(
       dir.path("README.md"),
@@ -468,14 +477,25 @@ void run_demo(const DemoArgs& a) {
       "peer at 0.01 measurements per pixel (black = 0, pale yellow = 0.25 m or more, slate blue "
       "= no ground truth)\n"
       "- `depth_ranges.png` - the true range, mrf2's and the best peer's (near = bright)\n"
-      "- `depth_mrf2.pfm` - mrf2's dense range image, metres\n");
+      "- `depth_mrf2.pfm` - mrf2's dense range image, metres\n\n"
+      "Stage 5, the nodding laser (thesis chapter 3):\n\n"
+      "- `laser_area_curve.svg` - the area enclosed by the mid-beam curve against the trial "
+      "offset (fig. 3.6)\n"
+      "- `laser_cloud_before.png`, `laser_cloud_after.png` - the cloud paired by nearest "
+      "timestamps, and after temporal calibration\n"
+      "- `laser_slice_before.png`, `laser_slice_after.png` - the vertical slice straight ahead, "
+      "seen from the side: doubled surfaces before\n"
+      "- `laser_calibration.json` - the calibration file; `laser_cloud.ply` - the calibrated "
+      "cloud with per-point time and sensor origin\n"
+      "- `laser_mesh.ply`, `laser_mesh.png` - that cloud reconstructed by stage 3's pipeline\n");
   dir.commit();
   fmt::print(
       "\nWrote {}/: summary.json, sync_corridor.svg, sync_error.svg, sync_exchanges.csv, "
-      "sync_truth.csv, sync_ticsync_estimates.csv{}{}{}\n",
+      "sync_truth.csv, sync_ticsync_estimates.csv{}{}{}{}\n",
       a.out, a.live_seconds > 0 ? ", live_error.svg, live/" : "",
       cloud ? ", cloud_bunny_mesh.ply, cloud_bunny.png" : "",
-      depth ? ", depth_errors.png, depth_ranges.png, depth_mrf2.pfm" : "");
+      depth ? ", depth_errors.png, depth_ranges.png, depth_mrf2.pfm" : "",
+      a.laser ? ", laser_*.png, laser_area_curve.svg, laser_cloud.ply, laser_mesh.ply" : "");
 }
 
 }  // namespace
@@ -494,6 +514,10 @@ void add_demo_command(CLI::App& app) {
                 "downloads the default)")
       ->capture_default_str();
   c->add_flag("!--no-depth", a->depth, "skip the dense-range stage");
+  c->add_flag("!--no-laser", a->laser, "skip the nodding-laser stage");
+  c->add_option("--laser-offset-ms", a->laser_options.timing_offset_ms,
+                "true timing offset of the nodding-laser stage's capture [ms]")
+      ->capture_default_str();
   c->add_option("--depth-params", a->depth_options.params,
                 "frozen parameters of the dense-range stage ('' = the thesis's values)")
       ->capture_default_str();

@@ -9,6 +9,7 @@
 #include "demo.hpp"
 #include "depth_commands.hpp"
 #include "impair_command.hpp"
+#include "laser_commands.hpp"
 #include "net_commands.hpp"
 #include "sync_commands.hpp"
 
@@ -32,6 +33,8 @@ int main(int argc, char** argv) {
       "  chronoscan cloud normals scan.ply -o normals.ply --adaptive --orient mst+viewpoints\n"
       "  chronoscan cloud mesh scan.ply -o mesh.ply --png mesh.png\n"
       "  chronoscan depth densify --image img.png --sparse laser.csv --method mrf2 -o dense.pfm\n"
+      "  chronoscan laser simulate --scene room --timing-offset-ms 27 --out cap\n"
+      "  chronoscan laser calibrate-timing cap --json cal.json\n"
       "Run 'chronoscan <command> --help' for more.");
   chronoscan::cli::add_sync_commands(app);
   CLI::App* sync = app.get_subcommand("sync");
@@ -39,6 +42,7 @@ int main(int argc, char** argv) {
   chronoscan::cli::add_impair_command(*sync);
   chronoscan::cli::add_cloud_commands(app);
   chronoscan::cli::add_depth_commands(app);
+  chronoscan::cli::add_laser_commands(app);
   chronoscan::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);

@@ -18,7 +18,9 @@ void append_png(png_structp png, png_bytep data, png_size_t n) {
   out->append(reinterpret_cast<const char*>(data), n);
 }
 
-std::string encode_png(int w, int h, const std::vector<std::uint8_t>& rgb) {
+}  // namespace
+
+std::string encode_rgb_png(int w, int h, const std::vector<std::uint8_t>& rgb) {
   std::string out;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   if (!png) throw std::runtime_error("png: cannot create writer");
@@ -39,8 +41,6 @@ std::string encode_png(int w, int h, const std::vector<std::uint8_t>& rgb) {
   png_destroy_write_struct(&png, &info);
   return out;
 }
-
-}  // namespace
 
 std::string render_mesh_png(const cloud::TriangleMesh& mesh, const RenderOptions& o) {
   using cloud::Vec3;
@@ -117,7 +117,7 @@ std::string render_mesh_png(const cloud::TriangleMesh& mesh, const RenderOptions
       }
     }
   }
-  return encode_png(o.width, o.height, rgb);
+  return encode_rgb_png(o.width, o.height, rgb);
 }
 
 }  // namespace chronoscan::cli

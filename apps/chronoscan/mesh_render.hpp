@@ -2,7 +2,9 @@
 // `chronoscan demo` and `chronoscan cloud mesh --png`. No GPU, no display.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "chronoscan/cloud/mesh.hpp"
 
@@ -21,5 +23,8 @@ struct RenderOptions {
 /// so that inconsistent orientation shows). Returns the PNG file contents.
 /// Throws std::invalid_argument for an empty mesh or a non-positive size.
 std::string render_mesh_png(const cloud::TriangleMesh& mesh, const RenderOptions& options = {});
+
+/// PNG file contents of an 8-bit RGB raster (row-major, top row first, w * h * 3 bytes).
+std::string encode_rgb_png(int w, int h, const std::vector<std::uint8_t>& rgb);
 
 }  // namespace chronoscan::cli

@@ -4,13 +4,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "chronoscan/cloud/io.hpp"
 #include "chronoscan/cloud/mesh.hpp"
@@ -403,4 +407,351 @@ TEST_F(Cli, DepthBadInputFailsAndWritesNothing) {
     EXPECT_NE(r.out.find(what), std::string::npos) << cmd << "\n" << r.out;
     EXPECT_FALSE(fs::exists(dir_ / "out.pfm")) << cmd;
   }
+}
+
+// ---- chronoscan laser ----------------------------------------------------------------
+
+namespace {
+
+// Like run(), but stdout and stderr apart.
+struct SplitResult {
+  int status = -1;
+  std::string out, err;
+};
+
+SplitResult run_split(const std::string& args, const fs::path& dir) {
+  const fs::path err = dir / ".stderr";
+  const std::string cmd =
+      "cd '" + dir.string() + "' && '" CHRONOSCAN_CLI "' " + args + " 2>'" + err.string() + "'";
+  SplitResult r;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = ::pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.err = slurp(err);
+  fs::remove(err);
+  return r;
+}
+
+json read_json(const fs::path& p) { return json::parse(slurp(p)); }
+
+std::string read_binary(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void write_binary(const fs::path& p, const std::string& bytes) {
+  std::ofstream(p, std::ios::binary) << bytes;
+}
+
+// The PLY header: everything up to and including "end_header\n".
+std::string ply_header(const fs::path& p) {
+  const std::string bytes = read_binary(p);
+  const auto end = bytes.find("end_header\n");
+  return end == std::string::npos ? std::string() : bytes.substr(0, end + 11);
+}
+
+const std::vector<double>* extra(const chronoscan::cloud::PointCloud& c, const std::string& name) {
+  for (const auto& e : c.extra)
+    if (e.name == name) return &e.values;
+  return nullptr;
+}
+
+// Distances from each point of `cloud` to its noise-free counterpart in the simulator's
+// truth_points.ply (matched by scan_id and beam), for true ranges in [lo, hi] m from the
+// sensor, mixed returns left out.
+std::vector<double> errors_against_truth(const chronoscan::cloud::PointCloud& cloud,
+                                         const chronoscan::cloud::PointCloud& truth, double lo,
+                                         double hi) {
+  std::vector<double> out;
+  const auto *sid = extra(cloud, "scan_id"), *beam = extra(cloud, "beam");
+  const auto *tsid = extra(truth, "scan_id"), *tbeam = extra(truth, "beam"),
+             *mixed = extra(truth, "mixed"), *range = extra(truth, "true_range");
+  if (!sid || !beam || !tsid || !tbeam || !mixed || !range) return out;
+  std::map<std::uint64_t, std::size_t> index;
+  for (std::size_t i = 0; i < truth.size(); ++i)
+    index[(static_cast<std::uint64_t>((*tsid)[i]) << 16) |
+          static_cast<std::uint64_t>((*tbeam)[i])] = i;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const auto it = index.find((static_cast<std::uint64_t>((*sid)[i]) << 16) |
+                               static_cast<std::uint64_t>((*beam)[i]));
+    if (it == index.end()) continue;
+    const std::size_t j = it->second;
+    if ((*mixed)[j] != 0 || (*range)[j] < lo || (*range)[j] > hi) continue;
+    out.push_back((cloud.points[i] - truth.points[j]).norm());
+  }
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+TEST_F(Cli, LaserSimulateCalibrateCloudEndToEnd) {
+  // A stationary room capture: the temporal calibration finds the simulator's pairing and
+  // offset, the mechanical one its nod limits, and the cloud is written with everything a
+  // later stage needs (per-point time, sensor origin, scan and beam).
+  auto r =
+      run("laser simulate --scene room --seconds 8 --timing-offset-ms 27 --seed 5 --out D", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* f :
+       {"raw.cslog", "truth.json", "truth_points.ply", "truth_poses.csv", "scene.txt"})
+    EXPECT_TRUE(fs::exists(dir_ / "D" / f)) << f;
+  const json truth = read_json(dir_ / "D" / "truth.json");
+  EXPECT_EQ(truth["format"], "chronoscan-laser-truth");
+  EXPECT_DOUBLE_EQ(truth["timing_offset_s"].get<double>(), 0.027);
+
+  r = run("laser info D --json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json info = json::parse(r.out.substr(r.out.find('{')));
+  const double hz = info["mirror_hz"].get<double>();
+  EXPECT_EQ(hz, 75.0);
+  const auto scans = info["scans"].get<std::size_t>();
+  const auto samples = info["encoder_samples"].get<std::size_t>();
+  EXPECT_NEAR(static_cast<double>(scans + info["dropped_scans"].get<std::size_t>()), 8 * hz, 3)
+      << info.dump();
+  EXPECT_NEAR(static_cast<double>(samples), 8 * hz, 10) << info.dump();
+  EXPECT_EQ(info["dropped_scans"], truth["dropped_scans"]);
+  EXPECT_EQ(info["first_scan_id"], truth["first_scan_id"]);
+  EXPECT_EQ(info["truncated_tail_bytes"], 0);
+  EXPECT_GT(info["returns"].get<std::size_t>(), 100000u);
+  EXPECT_GE(info["encoder"]["complete_nods"].get<int>(), 5) << info.dump();
+
+  r = run("laser calibrate-timing D --json cal.json --report rep.json --svg a.svg --curve c.csv",
+          dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json cal = read_json(dir_ / "cal.json");
+  EXPECT_EQ(cal["format"], "chronoscan-laser-calibration");
+  EXPECT_EQ(cal["version"], 1);
+  EXPECT_EQ(cal["pairing_offset_scans"], truth["pairing_offset_scans"]) << cal.dump();
+  EXPECT_EQ(cal["timing"]["pairing_offset_scans"], truth["pairing_offset_scans"]) << cal.dump();
+  EXPECT_EQ(cal["timing"]["first_scan_id"], truth["first_scan_id"]) << cal.dump();
+  EXPECT_NEAR(cal["offset_s"].get<double>(), truth["timing_offset_s"].get<double>(), 0.5e-3);
+  EXPECT_NEAR(cal["timing"]["offset_s"].get<double>(), truth["timing_offset_s"].get<double>(),
+              0.5e-3);
+  EXPECT_FALSE(cal.contains("mechanics"));
+  EXPECT_TRUE(read_json(dir_ / "rep.json").is_object());
+  EXPECT_NE(slurp(dir_ / "a.svg").find("<svg"), std::string::npos);
+  {
+    std::istringstream csv(slurp(dir_ / "c.csv"));
+    std::string line;
+    std::getline(csv, line);
+    EXPECT_EQ(line, "kind,pairing_offset_scans,offset_s,signed_area_m2,points");
+    std::size_t discrete = 0;
+    while (std::getline(csv, line)) discrete += line.rfind("discrete,", 0) == 0;
+    EXPECT_GE(discrete, 3u);
+  }
+
+  r = run("laser calibrate-mechanics D --calibration cal.json --json cal2.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json cal2 = read_json(dir_ / "cal2.json");
+  EXPECT_EQ(cal2["timing"], cal["timing"]);  // the timing part is kept as it was
+  EXPECT_NEAR(cal2["mechanics"]["gamma_min_deg"].get<double>(),
+              truth["gamma_min_deg"].get<double>(), 0.15)
+      << cal2.dump();
+  EXPECT_NEAR(cal2["mechanics"]["gamma_max_deg"].get<double>(),
+              truth["gamma_max_deg"].get<double>(), 0.15)
+      << cal2.dump();
+  EXPECT_DOUBLE_EQ(cal2["gamma_min_deg"].get<double>(),
+                   cal2["mechanics"]["gamma_min_deg"].get<double>());
+
+  r = run("laser cloud D --calibration cal2.json -o out.ply --png out.png --json s.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  ASSERT_TRUE(fs::exists(dir_ / "out.ply"));
+  const std::string header = ply_header(dir_ / "out.ply");
+  for (const char* p : {"property double x\n", "property double t\n", "property double vx\n",
+                        "property double vy\n", "property double vz\n", "property uint scan_id\n",
+                        "property ushort beam\n"})
+    EXPECT_NE(header.find(p), std::string::npos) << p << "\n" << header;
+  const json s = read_json(dir_ / "s.json");
+  EXPECT_EQ(s["frame"], "vehicle");
+  EXPECT_GT(s["points"].get<std::size_t>(), 100000u) << s.dump();
+  EXPECT_EQ(s["scans_used"].get<std::size_t>() + s["scans_unpaired"].get<std::size_t>(), scans);
+  EXPECT_EQ(slurp(dir_ / "out.png").substr(1, 3), "PNG");
+  // The points sit where the simulator put them, up to the 15 mm range noise.
+  const auto cloud = chronoscan::cloud::read_point_cloud((dir_ / "out.ply").string());
+  EXPECT_EQ(cloud.size(), s["points"].get<std::size_t>());
+  EXPECT_TRUE(cloud.has_times());
+  EXPECT_TRUE(cloud.has_viewpoints());
+  const auto tp = chronoscan::cloud::read_point_cloud((dir_ / "D" / "truth_points.ply").string());
+  const auto err = errors_against_truth(cloud, tp, 2, 10);
+  ASSERT_GT(err.size(), 10000u);
+  EXPECT_LT(median(err), 0.03);
+}
+
+TEST_F(Cli, LaserCloudOfAMovingCaptureWithATrajectory) {
+  // A street capture while driving at 2 m/s: calibrate-timing still finds the pairing here
+  // (the calibration is meant for stationary captures; at 2 m/s the wrong pairings' areas
+  // stay far larger), and with the truth's mechanics and poses the points land in the
+  // world frame where the simulator put them.
+  auto r = run("laser simulate --scene street --speed 2 --seconds 6 --out S", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json truth = read_json(dir_ / "S" / "truth.json");
+  EXPECT_TRUE(truth["moving"].get<bool>());
+  r = run("laser calibrate-timing S --json t.json --quiet", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json timing = read_json(dir_ / "t.json")["timing"];
+  EXPECT_EQ(timing["pairing_offset_scans"], truth["pairing_offset_scans"]) << timing.dump();
+  EXPECT_NEAR(timing["offset_s"].get<double>(), truth["timing_offset_s"].get<double>(), 0.5e-3);
+  json cal = {{"format", "chronoscan-laser-calibration"},
+              {"version", 1},
+              {"timing", timing},
+              {"mechanics",
+               {{"gamma_min_deg", truth["gamma_min_deg"]},
+                {"gamma_max_deg", truth["gamma_max_deg"]},
+                {"encoder_v_min", truth["encoder_v_min"]},
+                {"encoder_v_max", truth["encoder_v_max"]}}}};
+  // The encoder latency is not in the log (calibrate-timing writes 0): the trajectory
+  // lookups need it from outside. Without it every point is looked up that much too late.
+  EXPECT_EQ(timing["encoder_latency_s"].get<double>(), 0.0);
+  std::ofstream(dir_ / "cal0.json") << cal.dump(2);
+  cal["timing"]["encoder_latency_s"] = truth["encoder_latency_s"];
+  std::ofstream(dir_ / "cal.json") << cal.dump(2);
+  r =
+      run("laser cloud S --calibration cal.json --trajectory S/truth_poses.csv -o w.ply --json "
+          "s.json",
+          dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json s = read_json(dir_ / "s.json");
+  EXPECT_EQ(s["frame"], "world");
+  EXPECT_GT(s["points"].get<std::size_t>(), 50000u) << s.dump();
+  const auto cloud = chronoscan::cloud::read_point_cloud((dir_ / "w.ply").string());
+  const auto tp = chronoscan::cloud::read_point_cloud((dir_ / "S" / "truth_points.ply").string());
+  const auto err = errors_against_truth(cloud, tp, 2, 10);
+  ASSERT_GT(err.size(), 5000u);
+  EXPECT_LT(median(err), 0.03);
+  // The sensor moves: the viewpoints span the drive (2 m/s for 6 s).
+  double y_lo = INFINITY, y_hi = -INFINITY;
+  for (const auto& v : cloud.viewpoints) {
+    y_lo = std::min(y_lo, v.y());
+    y_hi = std::max(y_hi, v.y());
+  }
+  EXPECT_GT(y_hi - y_lo, 10.0);
+  // With latency 0 the points land speed * latency (2 m/s * 50 ms) off along the drive.
+  r = run("laser cloud S --calibration cal0.json --trajectory S/truth_poses.csv -o w0.ply", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto late = errors_against_truth(
+      chronoscan::cloud::read_point_cloud((dir_ / "w0.ply").string()), tp, 2, 10);
+  EXPECT_NEAR(median(late), 2 * truth["encoder_latency_s"].get<double>(), 0.02);
+  // Without the trajectory the same log gives a vehicle-frame cloud.
+  r = run("laser cloud S --calibration cal.json -o v.ply --json v.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(read_json(dir_ / "v.json")["frame"], "vehicle");
+}
+
+TEST_F(Cli, LaserBadInputFailsAndWritesNothing) {
+  ASSERT_EQ(run("laser simulate --scene room --seconds 5 --seed 2 --out D", dir_).status, 0);
+  const std::string log = read_binary(dir_ / "D" / "raw.cslog");
+  ASSERT_GT(log.size(), 10000u);
+
+  // A corrupt record in the middle: an error naming the file and the record.
+  {
+    std::string bad = log;
+    for (std::size_t i = bad.size() / 2; i < bad.size() / 2 + 8; ++i)
+      bad[i] = static_cast<char>(~bad[i]);
+    write_binary(dir_ / "bad.cslog", bad);
+    const auto r = run_split("laser info bad.cslog", dir_);
+    EXPECT_EQ(r.status, 1) << r.out << r.err;
+    EXPECT_NE(r.err.find("bad.cslog"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("record"), std::string::npos) << r.err;
+    const auto c = run_split("laser calibrate-timing bad.cslog --json out.json", dir_);
+    EXPECT_EQ(c.status, 1) << c.err;
+    EXPECT_NE(c.err.find("bad.cslog"), std::string::npos) << c.err;
+    EXPECT_FALSE(fs::exists(dir_ / "out.json"));
+  }
+  // Cut mid-record (a logger that died mid-write): every complete record is kept, with a note.
+  {
+    const auto whole = run_split("laser info D/raw.cslog --json", dir_);
+    ASSERT_EQ(whole.status, 0) << whole.err;
+    const json w = json::parse(whole.out);
+    write_binary(dir_ / "cut.cslog", log.substr(0, log.size() - 10));
+    const auto r = run_split("laser info cut.cslog --json", dir_);
+    ASSERT_EQ(r.status, 0) << r.out << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_GT(j["truncated_tail_bytes"].get<std::size_t>(), 0u) << j.dump();
+    EXPECT_EQ(j["scans"].get<std::size_t>() + j["encoder_samples"].get<std::size_t>() + 1,
+              w["scans"].get<std::size_t>() + w["encoder_samples"].get<std::size_t>());
+    EXPECT_NE(r.err.find("cut.cslog"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("cut short"), std::string::npos) << r.err;
+  }
+  // A calibration made on another capture (its first scan ID differs): refused, no cloud.
+  {
+    ASSERT_EQ(run("laser simulate --scene room --seconds 5 --seed 2 --encoder-lead-ms -100 "
+                  "--out other",
+                  dir_)
+                  .status,
+              0);
+    ASSERT_NE(read_json(dir_ / "other" / "truth.json")["first_scan_id"],
+              read_json(dir_ / "D" / "truth.json")["first_scan_id"]);
+    auto r = run("laser calibrate-timing D --json cal.json --quiet", dir_);
+    ASSERT_EQ(r.status, 0) << r.out;
+    // With mechanics (nominal ones will do), so that only the capture is wrong.
+    std::ofstream(dir_ / "nominal.json")
+        << R"({"format": "chronoscan-laser-calibration", "version": 1, "timing": )"
+        << read_json(dir_ / "cal.json")["timing"].dump()
+        << R"(, "mechanics": {"gamma_min_deg": -26, "gamma_max_deg": 44, "encoder_v_min": 0.5,)"
+        << R"( "encoder_v_max": 4.5}})";
+    r = run("laser cloud other --calibration nominal.json -o out.ply", dir_);
+    EXPECT_NE(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("another capture"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out.ply"));
+    // ... while the capture it was made on works.
+    r = run("laser cloud D --calibration nominal.json -o good.ply", dir_);
+    EXPECT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(fs::exists(dir_ / "good.ply"));
+    // A calibration without mechanics cannot make points either.
+    r = run("laser cloud D --calibration cal.json -o out.ply", dir_);
+    EXPECT_NE(r.status, 0) << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out.ply"));
+  }
+  // One second holds no complete nod: the temporal calibration says so.
+  {
+    ASSERT_EQ(run("laser simulate --scene room --seconds 1 --out one", dir_).status, 0);
+    const auto r = run("laser calibrate-timing one --json out.json", dir_);
+    EXPECT_NE(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("nod"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out.json"));
+  }
+  // Bad arguments and unwritable outputs: non-zero, nothing written.
+  for (const char* cmd : {"laser simulate --scene missing-scene.txt --seconds 2 --out out",
+                          "laser simulate --mode 0.5 --seconds 2 --out out",
+                          "laser simulate --seconds 2 --out nodir/out", "laser info missing.cslog",
+                          "laser calibrate-timing D --json nodir/out.json",
+                          "laser cloud D --calibration nominal.json -o nodir/out.ply",
+                          "laser cloud D --calibration missing.json -o out.ply"}) {
+    const auto r = run(cmd, dir_);
+    EXPECT_NE(r.status, 0) << cmd << "\n" << r.out;
+    EXPECT_NE(r.out.find("error"), std::string::npos) << cmd << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "out")) << cmd;
+    EXPECT_FALSE(fs::exists(dir_ / "out.ply")) << cmd;
+    EXPECT_FALSE(fs::exists(dir_ / "nodir")) << cmd;
+  }
+  EXPECT_NE(
+      run("laser simulate --scene missing-scene.txt --out out", dir_).out.find("missing-scene.txt"),
+      std::string::npos);
+  EXPECT_NE(run("laser simulate --mode 0.5 --out out", dir_).out.find("--mode"), std::string::npos);
+  // Nothing left behind, not even a temporary or a staging directory.
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    const std::string name = e.path().filename().string();
+    EXPECT_EQ(name.find("tmp"), std::string::npos) << name;
+    EXPECT_EQ(name.find("staging"), std::string::npos) << name;
+  }
+}
+
+TEST_F(Cli, LaserEvaluateFindsEveryPairing) {
+  const auto r =
+      run("laser evaluate --trials 2 --seconds 6 --calibration-seconds 10 --json e.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json e = read_json(dir_ / "e.json");
+  EXPECT_EQ(e["trials"].size(), 2u);
+  EXPECT_EQ(e["summary"]["pairing_correct_fraction"].get<double>(), 1.0) << e["summary"].dump();
+  EXPECT_EQ(e["summary"]["timing_calibrations"], 4) << e["summary"].dump();
+  EXPECT_EQ(e["summary"]["failures"], 0) << e["summary"].dump();  // mechanics included
 }

@@ -16,7 +16,7 @@ execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build RESULT_VARIAB
 if(rc)
   message(FATAL_ERROR "building the example failed: ${rc}")
 endif()
-foreach(example example depth_example)
+foreach(example example depth_example laser_example)
   execute_process(COMMAND ${WORK_DIR}/build/${example} RESULT_VARIABLE rc)
   if(rc)
     message(FATAL_ERROR "${example} failed: ${rc}")

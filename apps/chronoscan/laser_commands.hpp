@@ -1,0 +1,11 @@
+// `chronoscan laser ...`: the nodding laser (thesis ch. 3) -- simulate, info,
+// calibrate-timing, calibrate-mechanics, cloud, evaluate.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace chronoscan::cli {
+
+void add_laser_commands(CLI::App& app);
+
+}  // namespace chronoscan::cli
