@@ -200,6 +200,18 @@ TEST_F(Cli, DemoReplacesItsOutputDirectory) {
   EXPECT_EQ(s["sync"]["ticsync_plus_false_alarms"], 0);
   for (const auto& d : s["sync"]["ticsync_plus_detections"])
     EXPECT_TRUE(d["detected_after_s"].is_number());
+  // Stage 5: the nodding laser, calibrated, and its cloud reconstructed.
+  for (const char* f : {"laser_area_curve.svg", "laser_cloud_before.png", "laser_cloud_after.png",
+                        "laser_slice_before.png", "laser_slice_after.png", "laser_calibration.json",
+                        "laser_cloud.ply", "laser_mesh.ply", "laser_mesh.png"}) {
+    EXPECT_TRUE(fs::exists(dir_ / "chronoscan-demo" / f)) << f;
+  }
+  const json& l = s["laser"];
+  EXPECT_EQ(l["pairing"], l["true_pairing"]);
+  EXPECT_NEAR(l["offset_s"].get<double>(), l["true_offset_s"].get<double>(), 5e-4);
+  EXPECT_LT(l["calibrated_rms_m"].get<double>(), 1.5 * l["range_noise_rms_m"].get<double>());
+  EXPECT_GT(l["uncalibrated_rms_m"].get<double>(), 5 * l["calibrated_rms_m"].get<double>());
+  EXPECT_GT(l["mesh_triangles"].get<double>(), 10000);
 }
 
 // ---- chronoscan cloud ----------------------------------------------------------------
