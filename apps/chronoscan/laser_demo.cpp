@@ -160,7 +160,12 @@ void run_laser_stage(const LaserStageOptions& o, common::StagedDirectory& dir, j
             {"seconds_timing", t_timing},
             {"seconds_mechanics", t_mech},
             {"seconds_points", t_points},
-            {"area_curve", timing_report_json(tr)["curve"]}};
+            {"area_curve", json::array()}};
+  for (const auto& c : tr.curve)
+    j["area_curve"].push_back({{"pairing_offset_scans", c.pairing_offset_scans},
+                               {"offset_s", c.offset_s},
+                               {"signed_area_m2", c.signed_area_m2},
+                               {"points", c.points}});
 
   if (o.reconstruct) {
     // Stage 3's pipeline on the calibrated cloud: tangent planes, MST orientation seeded

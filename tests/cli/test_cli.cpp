@@ -29,9 +29,8 @@ struct Result {
   std::string out;
 };
 
-// Runs the CLI with `args` (a shell-quoted string) in `dir`; stderr joins stdout.
-Result run(const std::string& args, const fs::path& dir) {
-  const std::string cmd = "cd '" + dir.string() + "' && '" CHRONOSCAN_CLI "' " + args + " 2>&1";
+// Runs a shell command line; its stdout and exit status.
+Result run_shell(const std::string& cmd) {
   Result r;
   FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -41,6 +40,11 @@ Result run(const std::string& args, const fs::path& dir) {
   const int st = ::pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
+}
+
+// Runs the CLI with `args` (a shell-quoted string) in `dir`; stderr joins stdout.
+Result run(const std::string& args, const fs::path& dir) {
+  return run_shell("cd '" + dir.string() + "' && '" CHRONOSCAN_CLI "' " + args + " 2>&1");
 }
 
 std::string slurp(const fs::path& p) {
@@ -435,14 +439,10 @@ SplitResult run_split(const std::string& args, const fs::path& dir) {
   const fs::path err = dir / ".stderr";
   const std::string cmd =
       "cd '" + dir.string() + "' && '" CHRONOSCAN_CLI "' " + args + " 2>'" + err.string() + "'";
+  const Result o = run_shell(cmd);
   SplitResult r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = ::pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.status = o.status;
+  r.out = o.out;
   r.err = slurp(err);
   fs::remove(err);
   return r;
