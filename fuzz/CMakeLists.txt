@@ -4,7 +4,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 # Each entry is <target>:<module>, the library whose parser the target drives.
 foreach(entry fuzz_exchange_csv:sync fuzz_estimators:sync fuzz_native_packet:net
-              fuzz_ntp_packet:net fuzz_ply:cloud fuzz_pcd:cloud fuzz_text_cloud:cloud
+              fuzz_ntp_packet:net fuzz_ntp_keys:net fuzz_ply:cloud fuzz_pcd:cloud fuzz_text_cloud:cloud
               fuzz_depth_inputs:depth fuzz_laser_log:laser fuzz_laser_scene:laser)
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 target)

@@ -36,6 +36,17 @@ if(TARGET chronoscan)
                         DEPS chronoscan::cloud GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(chronoscan-tests-cli PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
   add_dependencies(chronoscan-tests-cli chronoscan)
+  if(TARGET chronoscan_net)
+    # Sends a datagram from any source (port 0, broadcast) through a raw socket, for the
+    # server-hardening test that runs `sync serve` in a network namespace.
+    chronoscan_executable(chronoscan-raw-udp-send
+                          SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/support/raw_udp_send.cpp
+                          DEPS chronoscan::net)
+    target_include_directories(chronoscan-raw-udp-send PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(chronoscan-tests-cli PRIVATE
+                               CHRONOSCAN_RAW_UDP_SEND="$<TARGET_FILE:chronoscan-raw-udp-send>")
+    add_dependencies(chronoscan-tests-cli chronoscan-raw-udp-send)
+  endif()
   gtest_discover_tests(chronoscan-tests-cli DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
 endif()
 
@@ -49,9 +60,11 @@ set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 300)
 
 # Live tests of the time service: real processes on loopback (slow: tens of seconds).
 if(TARGET chronoscan AND TARGET chronoscan_net)
-  chronoscan_executable(chronoscan-tests-live SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/live/test_live.cpp
+  file(GLOB CHRONOSCAN_LIVE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/live/*.cpp)
+  chronoscan_executable(chronoscan-tests-live SOURCES ${CHRONOSCAN_LIVE_TESTS}
                         DEPS chronoscan::net GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(chronoscan-tests-live PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
+  target_include_directories(chronoscan-tests-live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   add_dependencies(chronoscan-tests-live chronoscan)
   # One at a time: they measure timing, and TwoThousandClients beside ImpairedPathExperiment
   # loaded both cores enough to blur the path's delays (a frequency change went undetected).

@@ -8,9 +8,11 @@
 #include "cloud_commands.hpp"
 #include "demo.hpp"
 #include "depth_commands.hpp"
+#include "flood_command.hpp"
 #include "impair_command.hpp"
 #include "laser_commands.hpp"
 #include "net_commands.hpp"
+#include "outage_command.hpp"
 #include "sync_commands.hpp"
 
 #ifndef CHRONOSCAN_VERSION
@@ -39,7 +41,9 @@ int main(int argc, char** argv) {
   chronoscan::cli::add_sync_commands(app);
   CLI::App* sync = app.get_subcommand("sync");
   chronoscan::cli::add_net_commands(*sync);
+  chronoscan::cli::add_outage_command(*sync);
   chronoscan::cli::add_impair_command(*sync);
+  chronoscan::cli::add_flood_command(*sync);
   chronoscan::cli::add_cloud_commands(app);
   chronoscan::cli::add_depth_commands(app);
   chronoscan::cli::add_laser_commands(app);

@@ -62,11 +62,13 @@ cn::Endpoint endpoint(const std::string& text, const char* what) {
   return *e;
 }
 
+// The library says when a key file is open to others (docs/protocol.md); the CLI prints it.
 std::optional<cn::Key> load_key(const std::string& path) {
   if (path.empty()) return std::nullopt;
-  std::string error;
-  auto k = cn::Key::load(path, &error);
+  std::string error, warning;
+  auto k = cn::Key::load(path, &error, &warning);
   if (!k) throw Error(error);
+  if (!warning.empty()) log_line("warning: " + warning);
   return k;
 }
 
@@ -80,6 +82,32 @@ struct ServeArgs {
   int stratum = 1;
   std::string status_json;
   double duration = 0;
+  std::string replay_state;
+  std::string ntp_keys;
+  bool ntp_require_auth = false;
+  std::vector<std::string> allow, deny;
+  std::string ratelimit = "on";
+};
+
+/// Stops and joins run_serve's helper threads on every way out of it, exceptions included
+/// (a joinable std::thread destroyed unjoined calls std::terminate).
+class ThreadsJoiner {
+ public:
+  ThreadsJoiner(std::atomic<bool>& done, std::vector<std::thread*> threads)
+      : done_(done), threads_(std::move(threads)) {}
+  ~ThreadsJoiner() {
+    done_.store(true);
+    g_stop.store(true);
+    for (std::thread* t : threads_) {
+      if (t->joinable()) t->join();
+    }
+  }
+  ThreadsJoiner(const ThreadsJoiner&) = delete;
+  ThreadsJoiner& operator=(const ThreadsJoiner&) = delete;
+
+ private:
+  std::atomic<bool>& done_;
+  std::vector<std::thread*> threads_;
 };
 
 void run_serve(const ServeArgs& a) {
@@ -92,15 +120,43 @@ void run_serve(const ServeArgs& a) {
   o.answer_ntp = !a.no_ntp;
   if (a.stratum < 1 || a.stratum > 15) throw Error("--stratum must lie in [1, 15]");
   o.ntp.stratum = static_cast<std::uint8_t>(a.stratum);
+  if (!a.replay_state.empty() && !o.key) throw Error("--replay-state needs --key");
+  o.replay_state_path = a.replay_state;
+  if (!a.ntp_keys.empty()) {
+    std::string error;
+    std::vector<std::string> warnings;
+    o.ntp_keys = cn::NtpKeyring::load(a.ntp_keys, &error, &warnings);
+    if (!o.ntp_keys) throw Error("--ntp-keys: " + error);
+    for (const auto& w : warnings) log_line("warning: " + w);
+  }
+  if (a.ntp_require_auth && !o.ntp_keys) throw Error("--ntp-require-auth needs --ntp-keys");
+  o.ntp_require_auth = a.ntp_require_auth;
+  // Allows first, then denies: a --deny of the same network as an --allow wins the tie.
+  std::string error;
+  for (const auto& n : a.allow)
+    if (!o.access.add(true, n, &error)) throw Error("--allow: " + error);
+  for (const auto& n : a.deny)
+    if (!o.access.add(false, n, &error)) throw Error("--deny: " + error);
+  const auto limit = cn::parse_rate_limit(a.ratelimit, o.rate_limit, &error);
+  if (!limit) throw Error("--" + error);
+  o.rate_limit = *limit;
   if (auto m = o.validate(); !m.empty()) throw Error(m);
   cn::TimeServer server(o);
+  log_line(
+      fmt::format("rate limit {}; access: {}", cn::to_string(o.rate_limit), o.access.to_string()));
   install_stop_handlers();
   for (const auto& e : server.endpoints()) {
-    log_line(fmt::format("serving {} time on {} (native{}{})", a.clock, e.to_string(),
-                         o.answer_ntp ? " and NTPv4" : "", o.key ? ", authenticated" : ""));
+    log_line(fmt::format("serving {} time on {} (native{}{}{})", a.clock, e.to_string(),
+                         o.answer_ntp ? " and NTPv4" : "", o.key ? ", authenticated" : "",
+                         o.ntp_keys ? fmt::format(", {} NTP keys{}", o.ntp_keys->size(),
+                                                  o.ntp_require_auth ? " required" : "")
+                                    : std::string()));
   }
   std::thread status;
+  std::thread timer;
   std::atomic<bool> done{false};
+  // Declared after the threads and the server, so destroyed before them.
+  const ThreadsJoiner joiner(done, {&status, &timer});
   if (!a.status_json.empty()) {
     status = std::thread([&] {
       while (!done.load()) {
@@ -114,7 +170,6 @@ void run_serve(const ServeArgs& a) {
       }
     });
   }
-  std::thread timer;
   if (a.duration > 0) {
     timer = std::thread([&] {
       const auto until =
@@ -134,12 +189,15 @@ void run_serve(const ServeArgs& a) {
   const auto s = server.stats();
   log_line(fmt::format(
       "stopped: {} received, {} native and {} NTP answered, {} dropped "
-      "(malformed {}, unauthenticated {}, bad tag {}, replay {}); turnaround p99 {:.1f} us",
+      "(malformed {}, unauthenticated {}, bad tag {}, replay {}, bad source {}), {} send "
+      "failures; turnaround p99 {:.1f} us",
       s.received, s.answered_native, s.answered_ntp,
       s.dropped_malformed + s.dropped_truncated + s.dropped_unauthenticated + s.dropped_bad_tag +
-          s.dropped_replay + s.dropped_not_request,
+          s.dropped_replay + s.dropped_not_request + s.dropped_bad_source,
       s.dropped_malformed + s.dropped_truncated, s.dropped_unauthenticated, s.dropped_bad_tag,
-      s.dropped_replay, s.turnaround_p99_ns / 1e3));
+      s.dropped_replay, s.dropped_bad_source, s.send_failures, s.turnaround_p99_ns / 1e3));
+  log_line(fmt::format("policy: {} denied, {} rate-limited, {} leaked", s.dropped_denied,
+                       s.dropped_rate_limited, s.leaked));
 }
 
 // ---- client -----------------------------------------------------------------------
@@ -153,13 +211,14 @@ struct ClientArgs {
   double duration = 0;
   std::string key;
   std::string socket;
-  std::string shm = "/chronoscan-sync";
+  std::string shm = cn::kDefaultMappingPath;
   std::string log_exchanges, log_estimates, status_json;
   double emulate_skew_ppm = NAN;
   double emulate_offset_ms = NAN;
   std::vector<std::string> emulate_steps, emulate_skew_changes;
   std::size_t bank_size = 6, min_window = 20;
   std::uint32_t client_id = 0;
+  cn::SyncClientOptions defaults;  // bound straight into by --max-skew-ppm etc.
 };
 
 void run_client(const ClientArgs& a) {
@@ -185,6 +244,9 @@ void run_client(const ClientArgs& a) {
   o.client_id = a.client_id;
   o.estimator.bank_size = a.bank_size;
   o.estimator.min_window = a.min_window;
+  o.max_skew_ppm = a.defaults.max_skew_ppm;
+  o.holdover_wander_ppm = a.defaults.holdover_wander_ppm;
+  o.on_event = [](std::string_view m) { log_line(std::string(m)); };
   cn::ClockEmulation& em = o.emulation;
   if (std::isfinite(a.emulate_skew_ppm) || std::isfinite(a.emulate_offset_ms) ||
       !a.emulate_steps.empty() || !a.emulate_skew_changes.empty()) {
@@ -214,18 +276,22 @@ void run_client(const ClientArgs& a) {
                        a.rate, em.enabled ? " with an emulated local clock" : ""));
   client.run(g_stop);
   const auto s = client.stats();
-  log_line(
-      fmt::format("stopped: {} sent, {} answered, {} lost, {} duplicates, {} unmatched, {} bad, "
-                  "{} upsets; {}",
-                  s.sent, s.answered, s.lost, s.duplicates, s.unmatched, s.bad_packets, s.upsets,
-                  client.status_json()));
+  log_line(fmt::format(
+      "stopped: {} sent, {} answered, {} lost, {} duplicates, {} unmatched, {} bad, "
+      "{} upsets, {} wrong source, {} implausible (exchanges {}, skew {}, replies {}), "
+      "{} kiss-o'-death; {}",
+      s.sent, s.answered, s.lost, s.duplicates, s.unmatched, s.bad_packets, s.upsets,
+      s.wrong_source, s.implausible_exchanges + s.implausible_skew + s.implausible_replies,
+      s.implausible_exchanges, s.implausible_skew, s.implausible_replies, s.kiss_of_death,
+      client.status_json()));
 }
 
 // ---- query ------------------------------------------------------------------------
 
 struct QueryArgs {
   std::string socket;
-  std::string shm = "/chronoscan-sync";
+  std::string shm = cn::kDefaultMappingPath;
+  std::vector<uid_t> trust_uids;
   std::string to_server, to_local;
   bool json = false;
 };
@@ -249,7 +315,9 @@ void run_query(const QueryArgs& a) {
     return;
   }
   std::string error;
-  const auto client = cn::TimeClient::open(a.shm, &error);
+  cn::MappingReaderOptions trust;
+  trust.trusted_uids = a.trust_uids;
+  const auto client = cn::TimeClient::open(a.shm, &error, trust);
   if (!client) throw Error(error);
   json j;
   if (!a.to_server.empty()) {
@@ -504,6 +572,7 @@ void run_experiment(const ExperimentArgs& a) {
   o.duration_s = a.duration;
   o.seed = a.seed;
   o.chrony = !a.no_chrony;
+  (void)load_key(a.key);  // a bad key file fails here, and an open one is warned about once
   o.key_file = a.key;
   // The steady client has the clock (100 PPM, 250 ms); the plain one runs at the
   // real monotonic rate, like chronyd's clock, for a like-for-like comparison; the upsets
@@ -573,13 +642,30 @@ void add_net_commands(CLI::App& sync) {
                   "time served: realtime, tai, monotonic, monotonic-raw, boottime")
         ->capture_default_str();
     c->add_flag("--no-ntp", a->no_ntp, "do not answer NTP requests");
+    c->add_option("--allow", a->allow,
+                  "answer this network: 10.0.0.0/8, fe80::/10, an address or 'all' (repeatable; "
+                  "the most specific rule wins; with any --allow, unmatched sources are denied)");
+    c->add_option("--deny", a->deny,
+                  "do not answer this network (repeatable; beats an --allow of the same network)");
+    c->add_option("--ratelimit", a->ratelimit,
+                  "per-address limit: 'off', 'on', or interval=S,burst=N,leak=L[,clients=N]")
+        ->capture_default_str();
     c->add_option("--stratum", a->stratum, "NTP stratum to announce")->capture_default_str();
     c->add_option("--status-json", a->status_json, "statistics, rewritten atomically every second");
     c->add_option("--duration", a->duration, "stop after this many seconds (0 = until SIGTERM)");
+    c->add_option("--replay-state", a->replay_state,
+                  "with --key: keep the highest accepted sequence per client in this file, so "
+                  "requests captured before a restart are not answered after it");
+    c->add_option("--ntp-keys", a->ntp_keys,
+                  "chrony key file ('ID TYPE HEX:...'): NTP requests with a MAC must verify and "
+                  "are answered with one (MD5, SHA1, SHA256/384/512, SHA3-*, AES128, AES256)");
+    c->add_flag("--ntp-require-auth", a->ntp_require_auth,
+                "with --ntp-keys: drop NTP requests without a MAC");
     c->footer(
         "Examples:\n  chronoscan sync serve --listen '[::]:12300' --status-json "
         "/run/chronoscan-server.json\n"
         "  chronoscan sync serve --listen 127.0.0.1:12300 --key /etc/chronoscan.key --no-ntp\n"
+        "  chronoscan sync serve --listen '[::]:123' --ntp-keys /etc/chrony/chrony.keys\n"
         "Runs in the foreground (systemd Type=simple); SIGTERM stops it cleanly.");
     c->callback([a] { run_serve(*a); });
   }
@@ -598,7 +684,7 @@ void add_net_commands(CLI::App& sync) {
     c->add_option("--duration", a->duration, "stop after this many seconds (0 = until SIGTERM)");
     c->add_option("--key", a->key, "pre-shared key file (native protocol)");
     c->add_option("--socket", a->socket, "Unix-domain query socket for `chronoscan sync query`");
-    c->add_option("--shm", a->shm, "shared-memory name of the published mapping ('none' = off)")
+    c->add_option("--shm", a->shm, "file the mapping is published in ('none' = off)")
         ->capture_default_str();
     c->add_option("--log-exchanges", a->log_exchanges,
                   "CSV log of exchanges (the `sync replay` format)");
@@ -609,6 +695,13 @@ void add_net_commands(CLI::App& sync) {
     c->add_option("--client-id", a->client_id, "native client id (0 = random)");
     c->add_option("--bank-size", a->bank_size, "TICSync+ bank size S")->capture_default_str();
     c->add_option("--min-window", a->min_window, "TICSync+ smallest window w, exchanges")
+        ->capture_default_str();
+    c->add_option("--max-skew-ppm", a->defaults.max_skew_ppm,
+                  "a server implying a larger |skew| is not believed (estimate discarded), PPM")
+        ->capture_default_str();
+    c->add_option("--holdover-wander-ppm", a->defaults.holdover_wander_ppm,
+                  "frequency wander allowed for in the published bound beyond the last exchange "
+                  "and across outages, PPM")
         ->capture_default_str();
     c->add_option("--emulate-skew-ppm", a->emulate_skew_ppm, "test mode: local clock skew, PPM");
     c->add_option("--emulate-offset-ms", a->emulate_offset_ms, "test mode: local clock offset, ms");
@@ -632,8 +725,11 @@ void add_net_commands(CLI::App& sync) {
     auto* c = sync.add_subcommand("query",
                                   "Print the client daemon's current mapping, or convert a time");
     c->add_option("--socket", a->socket, "ask the daemon over its Unix-domain socket");
-    c->add_option("--shm", a->shm, "read the shared-memory mapping (default)")
+    c->add_option("--shm", a->shm, "read the daemon's mapping file (default)")
         ->capture_default_str();
+    c->add_option("--trust-uid", a->trust_uids,
+                  "also trust a mapping owned by this uid (the daemon's user; root and your "
+                  "own uid are always trusted)");
     c->add_option("--to-server", a->to_server, "convert this local time (s) to server time");
     c->add_option("--to-local", a->to_local, "convert this server time (s) to local time");
     c->add_flag("--json", a->json, "one JSON object");
@@ -674,7 +770,8 @@ void add_net_commands(CLI::App& sync) {
     c->add_option("--json", a->json_path, "write the report as JSON");
     c->footer(
         "Example:\n  chronoscan sync loadgen --server 127.0.0.1:12300 --clients 2000 --rate 10 "
-        "--duration 30");
+        "--duration 30\n"
+        "All emulated clients share this host's address: serve with --ratelimit off.");
     c->callback([a] { run_loadgen(*a); });
   }
 }

@@ -99,6 +99,8 @@ bool read_key_file(const std::string& path, std::string* content, mode_t* mode,
   return true;
 }
 
+}  // namespace
+
 std::optional<std::uint32_t> parse_key_id(std::string_view s) {
   if (s.empty() || s.size() > 10) return std::nullopt;
   std::uint64_t v = 0;
@@ -109,8 +111,6 @@ std::optional<std::uint32_t> parse_key_id(std::string_view s) {
   if (v == 0 || v > 0xFFFFFFFFu) return std::nullopt;
   return static_cast<std::uint32_t>(v);
 }
-
-}  // namespace
 
 // ---- Key ---------------------------------------------------------------------------
 

@@ -196,6 +196,35 @@ std::size_t EndpointHash::operator()(const Endpoint& e) const {
   return static_cast<std::size_t>(h);
 }
 
+namespace {
+
+/// IPv4 address (host byte order) that is not a unicast source: 0.0.0.0/8 ("this
+/// network", RFC 1122 sec. 3.2.1.3: only a source while booting, never answerable),
+/// 224.0.0.0/4 multicast and 240.0.0.0/4 reserved, which includes 255.255.255.255.
+bool is_non_unicast_v4(std::uint32_t a) { return (a >> 24) == 0 || (a >> 28) >= 0xe; }
+
+}  // namespace
+
+bool is_unicast_source(const Endpoint& e) {
+  if (e.port() == 0) return false;
+  switch (e.family()) {
+    case AF_INET:
+      return !is_non_unicast_v4(ntohl(v4(e).sin_addr.s_addr));
+    case AF_INET6: {
+      const in6_addr& a = v6(e).sin6_addr;
+      if (IN6_IS_ADDR_UNSPECIFIED(&a) || IN6_IS_ADDR_MULTICAST(&a)) return false;
+      if (IN6_IS_ADDR_V4MAPPED(&a)) {
+        std::uint32_t v = 0;
+        std::memcpy(&v, a.s6_addr + 12, sizeof v);
+        return !is_non_unicast_v4(ntohl(v));
+      }
+      return true;
+    }
+    default:
+      return false;
+  }
+}
+
 std::optional<Endpoint> parse_endpoint(std::string_view text, std::string* error) {
   auto fail = [&](const std::string& why) -> std::optional<Endpoint> {
     if (error) *error = "endpoint " + quoted(text) + ": " + why;

@@ -16,6 +16,7 @@ constexpr std::int64_t kNsPerSec = 1'000'000'000;
 constexpr i128 kEraNs = (i128{1} << 32) * kNsPerSec;  // one NTP era (2^32 s) in ns
 constexpr std::size_t kMaxMacSize = 24;               // key id + SHA-1 digest
 constexpr std::size_t kMd5MacSize = 20;               // key id + 128-bit digest
+constexpr std::size_t kMaxV3MacSize = 68;             // key id + SHA-512 digest (chrony)
 constexpr std::size_t kMinExtensionField = 16;        // RFC 7822 sec. 3
 
 i128 floor_div(i128 a, i128 b) {
@@ -165,10 +166,17 @@ ParsedNtp parse_ntp(const std::uint8_t* data, std::size_t size) {
       rest -= length;
     }
   }
-  if (rest != 0 && rest != kMd5MacSize && rest != kMaxMacSize) {
+  if (p.version < 4) {
+    // No extension fields before NTPv4: the trailer is a MAC, whole digests included.
+    if (rest != 0 && (rest < kMd5MacSize || rest > kMaxV3MacSize || rest % 4 != 0)) {
+      return failure(NtpError::kBadLength);
+    }
+  } else if (rest != 0 && rest != kMd5MacSize && rest != kMaxMacSize) {
     return failure(NtpError::kBadLength);
   }
   if (p.transmit.is_zero()) return failure(NtpError::kZeroTransmit);
+  r.mac_offset = pos;
+  r.mac_size = rest;
   return r;
 }
 

@@ -150,8 +150,16 @@ std::string error_json(const std::string& message) {
   return JsonObject().string("error", message).str();
 }
 
-std::string_view sync_status_name(const MappingSnapshot& s) {
-  return to_string(s.valid ? s.status : sync::SyncStatus::kUnsynchronised);
+std::int64_t raw_ns() {
+  timespec ts{};
+  (void)::clock_gettime(CLOCK_MONOTONIC_RAW, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+/// The status TimeClient reports for the same snapshot at the same instant (holdover
+/// included); `local_now` is the daemon's local clock now.
+std::string_view sync_status_name(const MappingSnapshot& s, sync::ClientTime local_now) {
+  return to_string(effective_status(s, local_now.ns(), raw_ns()));
 }
 
 /// Seconds from ns, null when unbounded.
@@ -234,7 +242,7 @@ std::string json_quote(std::string_view text) {
 
 std::string query_status_json(const MappingSnapshot& s, sync::ClientTime local_now) {
   JsonObject j;
-  j.string("status", sync_status_name(s)).boolean("valid", s.valid);
+  j.string("status", sync_status_name(s, local_now)).boolean("valid", s.valid);
   if (s.valid) {
     const sync::ServerTime at_update =
         s.model.to_server(sync::ClientTime::from_ns(s.updated_local_ns));
@@ -249,15 +257,18 @@ std::string query_status_json(const MappingSnapshot& s, sync::ClientTime local_n
       .unsigned_integer("upsets", s.upsets)
       .integer("local_now_ns", local_now.ns());
   if (s.valid) {
-    j.integer("server_now_ns", s.model.to_server(local_now).ns());
+    const sync::ServerTime server_now = s.model.to_server(local_now);
+    j.integer("server_now_ns", server_now.ns())
+        .number("error_bound_now_s", bound_seconds(s.bound.at(server_now)));
   } else {
-    j.null("server_now_ns");
+    j.null("server_now_ns").null("error_bound_now_s");
   }
   j.integer("updated_local_ns", s.updated_local_ns).unsigned_integer("generation", s.generation);
   return j.str();
 }
 
-std::string query_to_server_json(const MappingSnapshot& s, sync::ClientTime local) {
+std::string query_to_server_json(const MappingSnapshot& s, sync::ClientTime local,
+                                 sync::ClientTime local_now) {
   JsonObject j;
   j.integer("local_ns", local.ns());
   if (s.valid) {
@@ -266,11 +277,12 @@ std::string query_to_server_json(const MappingSnapshot& s, sync::ClientTime loca
   } else {
     j.null("server_ns").null("error_bound_s");
   }
-  j.string("status", sync_status_name(s)).boolean("valid", s.valid);
+  j.string("status", sync_status_name(s, local_now)).boolean("valid", s.valid);
   return j.str();
 }
 
-std::string query_to_local_json(const MappingSnapshot& s, sync::ServerTime server) {
+std::string query_to_local_json(const MappingSnapshot& s, sync::ServerTime server,
+                                sync::ClientTime local_now) {
   JsonObject j;
   if (s.valid) {
     j.integer("local_ns", s.model.to_client(server).ns());
@@ -283,7 +295,7 @@ std::string query_to_local_json(const MappingSnapshot& s, sync::ServerTime serve
   } else {
     j.null("error_bound_s");
   }
-  j.string("status", sync_status_name(s)).boolean("valid", s.valid);
+  j.string("status", sync_status_name(s, local_now)).boolean("valid", s.valid);
   return j.str();
 }
 
@@ -306,9 +318,9 @@ std::string query_reply(std::string_view request, const MappingSnapshot& snapsho
     const auto value = parse_int64(argument);
     if (!value) return error_json(quoted_excerpt(argument) + " is not an int64: " + usage);
     if (command == "to_server") {
-      return query_to_server_json(snapshot, sync::ClientTime::from_ns(*value));
+      return query_to_server_json(snapshot, sync::ClientTime::from_ns(*value), local_now);
     }
-    return query_to_local_json(snapshot, sync::ServerTime::from_ns(*value));
+    return query_to_local_json(snapshot, sync::ServerTime::from_ns(*value), local_now);
   }
   return error_json("unknown request " + quoted_excerpt(request) +
                     "; expected status, to_server <local_ns> or to_local <server_ns>");

@@ -11,9 +11,13 @@
 #include <array>
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <new>
 #include <stdexcept>
+#include <vector>
 
 namespace chronoscan::net {
 
@@ -25,8 +29,8 @@ using Word = std::atomic<std::uint64_t>;
 static_assert(Word::is_always_lock_free, "the seqlock needs lock-free 64-bit atomics");
 static_assert(sizeof(Word) == 8, "one payload word is 8 bytes");
 
-// Payload word order (layout version 1). Doubles are stored as their IEEE-754 bits,
-// signed integers as two's complement, bools as 0/1, enums as their value.
+// Payload word order (layout version 2: version 1 plus the last two words). Doubles are stored as
+// their IEEE-754 bits, signed integers as two's complement, bools as 0/1, enums as their value.
 enum PayloadIndex : std::size_t {
   kValid,
   kStatus,
@@ -52,7 +56,9 @@ enum PayloadIndex : std::size_t {
   kEmuStartRawNs,
   kEmuSteps,                                                     // (at_s, ms) x 8
   kEmuSkewChanges = kEmuSteps + 2 * ClockEmulation::kMaxEvents,  // (at_s, ppm) x 8
-  kPayloadWords = kEmuSkewChanges + 2 * ClockEmulation::kMaxEvents,
+  kHoldoverAfterNs = kEmuSkewChanges + 2 * ClockEmulation::kMaxEvents,
+  kBoundWander,
+  kPayloadWords,
 };
 
 struct Header {
@@ -63,7 +69,7 @@ struct Header {
   Word closed;
   Word writer_pid;
   Word sequence;
-  Word reserved;
+  Word heartbeat;  // CLOCK_MONOTONIC_RAW ns; outside the seqlock
 };
 static_assert(sizeof(Header) == 64, "the header is documented as 64 bytes");
 
@@ -109,6 +115,8 @@ void encode(const MappingSnapshot& s, std::uint64_t generation, Payload& p) {
   p[kBoundSlope] = bits(s.bound.slope);
   p[kBoundFrom] = bits(s.bound.from.ns());
   p[kBoundTo] = bits(s.bound.to.ns());
+  p[kBoundWander] = bits(s.bound.wander);
+  p[kHoldoverAfterNs] = bits(s.holdover_after_ns);
   const ClockEmulation& e = s.local_clock;
   p[kEmuEnabled] = e.enabled ? 1 : 0;
   p[kEmuSkewPpm] = bits(e.skew_ppm);
@@ -127,7 +135,7 @@ void encode(const MappingSnapshot& s, std::uint64_t generation, Payload& p) {
 std::optional<MappingSnapshot> decode(const Payload& p) {
   auto flag = [](std::uint64_t w) { return w <= 1; };
   if (!flag(p[kValid]) || !flag(p[kBoundAvailable]) || !flag(p[kEmuEnabled])) return std::nullopt;
-  if (p[kStatus] > static_cast<std::uint64_t>(sync::SyncStatus::kUpsetRecovering)) {
+  if (p[kStatus] > static_cast<std::uint64_t>(sync::SyncStatus::kHoldover)) {
     return std::nullopt;
   }
   if (p[kEmuNSteps] > ClockEmulation::kMaxEvents ||
@@ -151,6 +159,8 @@ std::optional<MappingSnapshot> decode(const Payload& p) {
   s.bound.slope = from_bits(p[kBoundSlope]);
   s.bound.from = sync::ServerTime::from_ns(signed_from(p[kBoundFrom]));
   s.bound.to = sync::ServerTime::from_ns(signed_from(p[kBoundTo]));
+  s.bound.wander = from_bits(p[kBoundWander]);
+  s.holdover_after_ns = signed_from(p[kHoldoverAfterNs]);
   ClockEmulation& e = s.local_clock;
   e.enabled = p[kEmuEnabled] == 1;
   e.skew_ppm = from_bits(p[kEmuSkewPpm]);
@@ -203,16 +213,20 @@ void cpu_relax() {
 constexpr int kSpinAttempts = 32;
 constexpr int kYieldAttempts = 96;
 
-bool seqlock_read(const Segment& seg, Payload& p) noexcept {
+/// Returns true with a consistent copy in p; otherwise false with the last sequence value
+/// seen in *last and the number of retries made in *retries.
+bool seqlock_read(const Segment& seg, Payload& p, std::uint64_t* last, int* retries) noexcept {
+  std::uint64_t s1 = 0;
   for (int attempt = 0; attempt < kSpinAttempts + kYieldAttempts; ++attempt) {
     if (attempt > 0) {
+      *retries = attempt;
       if (attempt < kSpinAttempts) {
         cpu_relax();
       } else {
         (void)::sched_yield();
       }
     }
-    const std::uint64_t s1 = seg.header.sequence.load(std::memory_order_acquire);
+    s1 = seg.header.sequence.load(std::memory_order_acquire);
     if ((s1 & 1) != 0) continue;
     for (std::size_t i = 0; i < kPayloadWords; ++i) {
       p[i] = seg.words[i].load(std::memory_order_acquire);
@@ -220,7 +234,14 @@ bool seqlock_read(const Segment& seg, Payload& p) noexcept {
     const std::uint64_t s2 = seg.header.sequence.load(std::memory_order_relaxed);
     if (s1 == s2) return true;
   }
+  *last = s1;
   return false;
+}
+
+std::int64_t raw_clock_ns() noexcept {
+  timespec ts{};
+  (void)::clock_gettime(CLOCK_MONOTONIC_RAW, &ts);  // cannot fail for this clock
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 // ---- OS helpers -------------------------------------------------------------------
@@ -234,30 +255,83 @@ std::string os_error(int err) {
   return strerror_result(strerror_r(err, buffer, sizeof buffer), buffer);
 }
 
-/// "/name" (one leading slash, no other) is a shared-memory object; anything else a path.
+/// "/name" (one leading slash, no other): a POSIX shared-memory name, which we refuse.
 bool is_shm_name(const std::string& name) {
   return name.size() > 1 && name[0] == '/' && name.find('/', 1) == std::string::npos;
 }
 
-int open_object(const std::string& name, bool shm, int flags, mode_t mode) {
-  if (shm) return ::shm_open(name.c_str(), flags, mode);
-  return ::open(name.c_str(), flags | O_CLOEXEC | O_NOFOLLOW, mode);
+std::string shm_refusal(const std::string& name) {
+  return "'" + name +
+         "' is a POSIX shared-memory name; these live in the world-writable /dev/shm, where "
+         "any local user can create the name first, so they are not supported: use a file "
+         "path in a directory only the daemon's user can write, e.g. "
+         "/run/chronoscan/sync.mapping";
 }
 
-int unlink_object(const std::string& name, bool shm) {
-  return shm ? ::shm_unlink(name.c_str()) : ::unlink(name.c_str());
+int open_object(const std::string& path, int flags, mode_t mode) {
+  return ::open(path.c_str(), flags | O_CLOEXEC | O_NOFOLLOW, mode);
 }
 
-std::string describe(const std::string& name, bool shm) {
-  return (shm ? "shared memory object '" : "mapping file '") + name + "'";
+std::string describe(const std::string& path) { return "mapping file '" + path + "'"; }
+
+/// The directory part of `path` ("." for a bare name, "/" for "/x").
+std::string parent_of(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  if (slash == 0) return "/";
+  return path.substr(0, slash);
 }
 
-/// Whether `name` still refers to the object open on fd.
-bool same_object(const std::string& name, bool shm, int fd) {
+std::string mode_string(mode_t mode) {
+  char buffer[8];
+  std::snprintf(buffer, sizeof buffer, "%04o", static_cast<unsigned>(mode & 07777));
+  return buffer;
+}
+
+bool trusted(uid_t uid, const std::vector<uid_t>& extra) {
+  return uid == 0 || uid == ::geteuid() ||
+         std::find(extra.begin(), extra.end(), uid) != extra.end();
+}
+
+std::string untrusted_uid(uid_t uid) {
+  return "owned by uid " + std::to_string(uid) + ", which is not trusted (trusted: root, uid " +
+         std::to_string(::geteuid()) + " and any given as trusted uids)";
+}
+
+/// Why the directory `dir` and its ancestors cannot be trusted to hold a mapping ("" when
+/// they can): each must be owned by a trusted uid and not writable by group or others,
+/// unless it is sticky and owned by root (like /tmp), or, with `strict_parent`, not even
+/// then for `dir` itself (the publisher's own directory).
+std::string unsafe_directories(const std::string& dir, const std::vector<uid_t>& extra,
+                               bool strict_parent) {
+  char* resolved = ::realpath(dir.c_str(), nullptr);
+  if (resolved == nullptr) return "directory '" + dir + "': cannot resolve: " + os_error(errno);
+  std::string d = resolved;
+  std::free(resolved);
+  for (bool first = true;; first = false) {
+    struct stat st {};
+    if (::stat(d.c_str(), &st) != 0)
+      return "directory '" + d + "': cannot stat: " + os_error(errno);
+    if (!S_ISDIR(st.st_mode)) return "'" + d + "' is not a directory";
+    if (!trusted(st.st_uid, extra)) return "directory '" + d + "' is " + untrusted_uid(st.st_uid);
+    const bool writable = (st.st_mode & (S_IWGRP | S_IWOTH)) != 0;
+    const bool sticky_root = (st.st_mode & S_ISVTX) != 0 && st.st_uid == 0;
+    if (writable && (!sticky_root || (first && strict_parent))) {
+      return "directory '" + d + "' (mode " + mode_string(st.st_mode) +
+             ") is writable by group or others" +
+             (sticky_root ? ", so anyone can create the name there first" : "");
+    }
+    if (d == "/") return "";
+    d = parent_of(d);
+  }
+}
+
+/// Whether `path` still refers to the object open on fd.
+bool same_object(const std::string& path, int fd) {
   struct stat a {};
   struct stat b {};
   if (::fstat(fd, &a) != 0) return false;
-  const int other = open_object(name, shm, O_RDONLY, 0);
+  const int other = open_object(path, O_RDONLY, 0);
   if (other < 0) return false;
   const bool same = ::fstat(other, &b) == 0 && a.st_dev == b.st_dev && a.st_ino == b.st_ino;
   (void)::close(other);
@@ -287,24 +361,37 @@ const Segment& segment(const void* map) { return *static_cast<const Segment*>(ma
 // ---- MappingPublisher --------------------------------------------------------------
 
 MappingPublisher::MappingPublisher(const std::string& name_or_path) : name_(name_or_path) {
-  if (name_.empty() || name_ == "/") {
-    throw std::invalid_argument(
-        "MappingPublisher: the name must be a non-empty "
-        "shared-memory name (\"/name\") or a file path");
+  if (name_.empty() || name_ == "/" || name_.back() == '/') {
+    throw std::invalid_argument("MappingPublisher: the path '" + name_ +
+                                "' must name a file, e.g. /run/chronoscan/sync.mapping");
   }
-  shm_ = is_shm_name(name_);
-  const std::string what = describe(name_, shm_);
+  if (is_shm_name(name_)) throw std::invalid_argument("MappingPublisher: " + shm_refusal(name_));
+  const std::string what = describe(name_);
   auto fail = [&](const std::string& why, int err) {
     throw std::runtime_error("MappingPublisher: " + what + ": " + why +
                              (err != 0 ? ": " + os_error(err) : std::string()));
   };
 
+  // Only this user (or root) may be able to create or replace the name: otherwise a local
+  // user could pre-create it, stopping the daemon or feeding false time to readers.
+  const std::string dir = parent_of(name_);
+  if (::mkdir(dir.c_str(), 0755) == 0) {
+    if (::chmod(dir.c_str(), 0755) != 0) fail("cannot set mode 0755 on '" + dir + "'", errno);
+  } else if (errno != EEXIST) {
+    fail("cannot create the directory '" + dir + "'", errno);
+  }
+  if (const std::string why = unsafe_directories(dir, {}, true); !why.empty()) {
+    throw std::runtime_error("MappingPublisher: " + what + ": refusing to publish: " + why +
+                             "; use a directory owned by uid " + std::to_string(::geteuid()) +
+                             " (or root) with mode 0755, e.g. systemd's RuntimeDirectory=");
+  }
+
   for (int attempt = 0; attempt < 8; ++attempt) {
     bool created = true;
-    int fd = open_object(name_, shm_, O_RDWR | O_CREAT | O_EXCL, 0644);
+    int fd = open_object(name_, O_RDWR | O_CREAT | O_EXCL, 0644);
     if (fd < 0 && errno == EEXIST) {
       created = false;
-      fd = open_object(name_, shm_, O_RDWR, 0);
+      fd = open_object(name_, O_RDWR, 0);
       if (fd < 0 && errno == ENOENT) continue;  // removed in the meantime: create it
     }
     if (fd < 0) fail(created ? "cannot create" : "cannot open", errno);
@@ -325,7 +412,7 @@ MappingPublisher::MappingPublisher(const std::string& name_or_path) : name_(name
       close_and_fail("cannot lock", err);
     }
     // Between opening and locking, a previous owner may have unlinked the object.
-    if (!same_object(name_, shm_, fd)) {
+    if (!same_object(name_, fd)) {
       (void)::close(fd);
       continue;
     }
@@ -356,7 +443,7 @@ MappingPublisher::MappingPublisher(const std::string& name_or_path) : name_(name
       if (!reuse) {
         // Stale, of another layout or never initialised: replace it. Readers still
         // attached to the old object validated its header at open and keep their copy.
-        if (unlink_object(name_, shm_) != 0 && errno != ENOENT) {
+        if (::unlink(name_.c_str()) != 0 && errno != ENOENT) {
           close_and_fail("cannot remove the stale object", errno);
         }
         (void)::close(fd);
@@ -367,13 +454,13 @@ MappingPublisher::MappingPublisher(const std::string& name_or_path) : name_(name
     if (::fchmod(fd, 0644) != 0) close_and_fail("cannot set mode 0644", errno);
     if (created && ::ftruncate(fd, static_cast<off_t>(kSegmentBytes)) != 0) {
       const int err = errno;
-      (void)unlink_object(name_, shm_);
+      (void)::unlink(name_.c_str());
       close_and_fail("cannot size", err);
     }
     void* map = ::mmap(nullptr, kSegmentBytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
     if (map == MAP_FAILED) {
       const int err = errno;
-      if (created) (void)unlink_object(name_, shm_);
+      if (created) (void)::unlink(name_.c_str());
       close_and_fail("cannot map", err);
     }
     fd_ = fd;
@@ -392,7 +479,7 @@ MappingPublisher::MappingPublisher(const std::string& name_or_path) : name_(name
       h->closed.store(0, std::memory_order_relaxed);
       h->writer_pid.store(pid, std::memory_order_relaxed);
       h->sequence.store(0, std::memory_order_relaxed);
-      h->reserved.store(0, std::memory_order_relaxed);
+      h->heartbeat.store(static_cast<std::uint64_t>(raw_clock_ns()), std::memory_order_relaxed);
       Payload p{};
       encode(MappingSnapshot{}, 0, p);
       seqlock_write(*fresh, p);
@@ -419,7 +506,7 @@ MappingPublisher::~MappingPublisher() {
     (void)::munmap(map_, size_);
   }
   if (fd_ >= 0) {
-    if (created_ && same_object(name_, shm_, fd_)) (void)unlink_object(name_, shm_);
+    if (created_ && same_object(name_, fd_)) (void)::unlink(name_.c_str());
     (void)::close(fd_);  // releases the lock
   }
 }
@@ -428,26 +515,47 @@ void MappingPublisher::publish(const MappingSnapshot& snapshot) noexcept {
   Payload p;
   encode(snapshot, ++generation_, p);
   seqlock_write(segment(map_), p);
+  heartbeat();
+}
+
+void MappingPublisher::heartbeat() noexcept {
+  segment(map_).header.heartbeat.store(static_cast<std::uint64_t>(raw_clock_ns()),
+                                       std::memory_order_release);
+}
+
+sync::SyncStatus effective_status(const MappingSnapshot& s, std::int64_t local_now_ns,
+                                  std::int64_t raw_now_ns) {
+  if (!s.valid) return sync::SyncStatus::kUnsynchronised;
+  // Like an NTP client whose peer has become unreachable, the estimate is then only
+  // extrapolated (RFC 5905 sec. 11.2: its dispersion grows; here ErrorBound::wander).
+  const bool no_exchange =
+      s.holdover_after_ns > 0 && local_now_ns - s.updated_local_ns > s.holdover_after_ns;
+  const bool writer_dead =
+      s.heartbeat_raw_ns != 0 && raw_now_ns - s.heartbeat_raw_ns > kWriterTimeoutNs;
+  return no_exchange || writer_dead ? sync::SyncStatus::kHoldover : s.status;
 }
 
 // ---- MappingReader -----------------------------------------------------------------
 
 std::optional<MappingReader> MappingReader::open(const std::string& name_or_path,
-                                                 std::string* error) {
+                                                 std::string* error,
+                                                 const MappingReaderOptions& options) {
   auto fail = [&](const std::string& why) -> std::optional<MappingReader> {
     if (error != nullptr) *error = why;
     return std::nullopt;
   };
-  if (name_or_path.empty() || name_or_path == "/") {
-    return fail("mapping: the name must be a non-empty shared-memory name (\"/name\") or a path");
+  if (name_or_path.empty() || name_or_path == "/" || name_or_path.back() == '/') {
+    return fail("mapping: the path '" + name_or_path + "' must name a file");
   }
-  const bool shm = is_shm_name(name_or_path);
-  const std::string what = describe(name_or_path, shm);
-  const int fd = open_object(name_or_path, shm, O_RDONLY, 0);
+  if (is_shm_name(name_or_path)) return fail("mapping: " + shm_refusal(name_or_path));
+  const std::string what = describe(name_or_path);
+  const int fd = open_object(name_or_path, O_RDONLY | O_NONBLOCK, 0);  // no FIFO blocks us
   if (fd < 0) {
     const int err = errno;
     return fail(what + ": cannot open: " + os_error(err) +
-                (err == ENOENT ? " (is the sync daemon running?)" : ""));
+                (err == ENOENT  ? " (is the sync daemon running?)"
+                 : err == ELOOP ? " (a symbolic link, not trusted)"
+                                : ""));
   }
   struct stat st {};
   if (::fstat(fd, &st) != 0) {
@@ -455,9 +563,23 @@ std::optional<MappingReader> MappingReader::open(const std::string& name_or_path
     (void)::close(fd);
     return fail(what + ": cannot stat: " + os_error(err));
   }
+  // Trust (see the header): checked on the open descriptor, then the directories.
+  std::string distrust;
   if (!S_ISREG(st.st_mode)) {
+    distrust = "not a regular file";
+  } else if (st.st_nlink != 1) {
+    distrust = "has " + std::to_string(st.st_nlink) +
+               " hard links (a link made by another user to a trusted file is not trusted)";
+  } else if (!trusted(st.st_uid, options.trusted_uids)) {
+    distrust = untrusted_uid(st.st_uid);
+  } else if ((st.st_mode & (S_IWGRP | S_IWOTH)) != 0) {
+    distrust = "mode " + mode_string(st.st_mode) + " is writable by group or others";
+  } else {
+    distrust = unsafe_directories(parent_of(name_or_path), options.trusted_uids, false);
+  }
+  if (!distrust.empty()) {
     (void)::close(fd);
-    return fail(what + ": not a regular file");
+    return fail(what + ": not trusted: " + distrust);
   }
   if (st.st_size < static_cast<off_t>(sizeof(Header))) {
     (void)::close(fd);
@@ -496,7 +618,11 @@ MappingReader::~MappingReader() {
 }
 
 MappingReader::MappingReader(MappingReader&& other) noexcept
-    : name_(std::move(other.name_)), map_(other.map_), size_(other.size_) {
+    : name_(std::move(other.name_)),
+      map_(other.map_),
+      size_(other.size_),
+      stuck_sequence_(other.stuck_sequence_.load(std::memory_order_relaxed)),
+      retries_(other.retries_.load(std::memory_order_relaxed)) {
   other.map_ = nullptr;
   other.size_ = 0;
 }
@@ -507,6 +633,9 @@ MappingReader& MappingReader::operator=(MappingReader&& other) noexcept {
     name_ = std::move(other.name_);
     map_ = other.map_;
     size_ = other.size_;
+    stuck_sequence_.store(other.stuck_sequence_.load(std::memory_order_relaxed),
+                          std::memory_order_relaxed);
+    retries_.store(other.retries_.load(std::memory_order_relaxed), std::memory_order_relaxed);
     other.map_ = nullptr;
     other.size_ = 0;
   }
@@ -519,9 +648,30 @@ bool MappingReader::closed() const {
 
 std::optional<MappingSnapshot> MappingReader::read() const {
   if (closed()) return std::nullopt;
+  const Segment& seg = segment(map_);
+  // A writer that died mid-write: do not spin and yield again on every call (fault 5 of
+  // issue 13: ~130 us and ~100 sched_yield per call) while the sequence stays put.
+  const std::uint64_t stuck = stuck_sequence_.load(std::memory_order_relaxed);
+  if (stuck != 0 && seg.header.sequence.load(std::memory_order_acquire) == stuck) {
+    return std::nullopt;
+  }
   Payload p;
-  if (!seqlock_read(segment(map_), p)) return std::nullopt;
-  return decode(p);
+  std::uint64_t last = 0;
+  int retries = 0;
+  const bool ok = seqlock_read(seg, p, &last, &retries);
+  if (retries > 0)
+    retries_.fetch_add(static_cast<std::uint64_t>(retries), std::memory_order_relaxed);
+  if (!ok) {
+    if ((last & 1) != 0) stuck_sequence_.store(last, std::memory_order_relaxed);
+    return std::nullopt;
+  }
+  if (stuck != 0) stuck_sequence_.store(0, std::memory_order_relaxed);
+  std::optional<MappingSnapshot> s = decode(p);
+  if (s) {
+    s->heartbeat_raw_ns =
+        static_cast<std::int64_t>(seg.header.heartbeat.load(std::memory_order_acquire));
+  }
+  return s;
 }
 
 }  // namespace chronoscan::net

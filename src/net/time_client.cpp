@@ -25,6 +25,7 @@ std::int64_t raw_now_ns() {
 // re-attachment), so each daemon restart leaves one small mapping behind until then.
 struct TimeClient::State {
   std::string name;
+  MappingReaderOptions options;
   std::atomic<const MappingReader*> current{nullptr};
   std::mutex mutex;
   std::vector<std::unique_ptr<const MappingReader>> readers;  // guarded by mutex
@@ -53,18 +54,24 @@ struct TimeClient::State {
     const std::int64_t now = raw_now_ns();
     if (now < next_reattach_raw_ns) return std::nullopt;
     next_reattach_raw_ns = now + kReattachIntervalNs;
-    auto fresh = MappingReader::open(name, nullptr);
+    auto fresh = MappingReader::open(name, nullptr, options);
     if (!fresh || fresh->closed()) return std::nullopt;
     attach(std::move(*fresh));
     return current.load(std::memory_order_relaxed)->read();
   }
 };
 
-std::optional<TimeClient> TimeClient::open(const std::string& name_or_path, std::string* error) {
-  auto reader = MappingReader::open(name_or_path, error);
+std::optional<TimeClient> TimeClient::open(const std::string& path, std::string* error) {
+  return open(path, error, MappingReaderOptions{});
+}
+
+std::optional<TimeClient> TimeClient::open(const std::string& path, std::string* error,
+                                           const MappingReaderOptions& options) {
+  auto reader = MappingReader::open(path, error, options);
   if (!reader) return std::nullopt;
   auto state = std::make_shared<State>();
-  state->name = name_or_path;
+  state->name = path;
+  state->options = options;
   {
     std::lock_guard<std::mutex> lock(state->mutex);
     state->attach(std::move(*reader));
@@ -78,17 +85,26 @@ std::optional<MappingSnapshot> TimeClient::snapshot() const { return state_->rea
 
 namespace {
 
+sync::ClientTime local_at(const ClockEmulation& e, std::int64_t raw) {
+  // Snapshots are validated when read, so LocalClock accepts e; the published emulation
+  // carries the daemon's start reading.
+  if (!e.enabled) return sync::ClientTime::from_ns(raw);
+  return LocalClock(e).from_raw(raw);
+}
+
+sync::ClientTime local_now(const ClockEmulation& e) { return local_at(e, raw_now_ns()); }
+
+/// The status an application sees now (the daemon's local clock and the raw clock read
+/// at one instant).
+sync::SyncStatus status_now(const MappingSnapshot& s) {
+  const std::int64_t raw = raw_now_ns();
+  return effective_status(s, local_at(s.local_clock, raw).ns(), raw);
+}
+
 Stamped<sync::ServerTime> convert(const std::optional<MappingSnapshot>& s, sync::ClientTime local) {
   if (!s || !s->valid) return {};
   const sync::ServerTime server = s->model.to_server(local);
-  return {server, s->bound.at(server), s->status, true};
-}
-
-sync::ClientTime local_now(const ClockEmulation& e) {
-  // Snapshots are validated when read, so LocalClock accepts e; the published emulation
-  // carries the daemon's start reading.
-  if (!e.enabled) return sync::ClientTime::from_ns(raw_now_ns());
-  return LocalClock(e).now();
+  return {server, s->bound.at(server), status_now(*s), true};
 }
 
 }  // namespace
@@ -100,7 +116,7 @@ Stamped<sync::ServerTime> TimeClient::to_server_time(sync::ClientTime local) con
 Stamped<sync::ClientTime> TimeClient::to_local_time(sync::ServerTime server) const {
   const auto s = state_->read();
   if (!s || !s->valid) return {};
-  return {s->model.to_client(server), s->bound.at(server), s->status, true};
+  return {s->model.to_client(server), s->bound.at(server), status_now(*s), true};
 }
 
 Stamped<sync::ServerTime> TimeClient::now_server() const {

@@ -1,14 +1,18 @@
 #include "chronoscan/net/time_server.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <list>
 #include <mutex>
 #include <stdexcept>
 #include <unordered_map>
 
+#include "chronoscan/common/atomic_file.hpp"
 #include "chronoscan/net/native_packet.hpp"
+#include "chronoscan/net/replay_state.hpp"
 #include "chronoscan/net/udp_socket.hpp"
 
 namespace chronoscan::net {
@@ -19,6 +23,11 @@ std::string TimeServerOptions::validate() const {
     return "NTP needs the realtime (UTC) clock; use --no-ntp with other clocks";
   }
   if (max_tracked_clients == 0) return "max_tracked_clients must be >= 1";
+  if (ntp_require_auth && !ntp_keys) return "ntp_require_auth needs ntp_keys";
+  if (!replay_state_path.empty() && !key) {
+    return "replay_state_path needs a key (replay protection is for authenticated requests)";
+  }
+  if (auto m = rate_limit.validate(); !m.empty()) return "rate_limit: " + m;
   return {};
 }
 
@@ -71,11 +80,17 @@ struct TimeServer::Impl {
   };
   std::list<ClientRecord> lru;
   std::unordered_map<ClientKey, std::list<ClientRecord>::iterator, KeyHash> by_key;
-  // Replay windows per authenticated client id.
-  std::unordered_map<std::uint32_t, ReplayWindow> replay;
+  // Replay windows per authenticated client id, with floors restored from the state file.
+  std::unique_ptr<ReplayTable> replay;
+  std::int64_t last_replay_save_ns = 0;  // CLOCK_MONOTONIC
+  std::string replay_save_error;         // the latest failure, for status_json
+  std::unique_ptr<RateLimiter> limiter;  // per-address rate limit (rate_limiter.hpp)
 
   std::uint8_t buf[2048];
   std::uint8_t out[128];
+  // recvmmsg batches (poll_once): each datagram is copied to buf before it is answered.
+  std::vector<std::uint8_t> batch = std::vector<std::uint8_t>(UdpSocket::kMaxBatch * sizeof buf);
+  Datagram batch_datagrams[UdpSocket::kMaxBatch];
 
   ClientRecord& record(bool ntp, std::uint32_t id, const Endpoint& from) {
     // NTP clients are known by address; native clients by id (addresses may change).
@@ -115,59 +130,93 @@ struct TimeServer::Impl {
     return now - std::max<std::int64_t>(0, elapsed);
   }
 
-  void answer(UdpSocket& sock, const Datagram& d) {
-    std::lock_guard<std::mutex> lock(mutex);
-    ++stats.received;
-    const std::int64_t t1 = arrival_time(d);
-    if (d.truncated) {
-      ++stats.dropped_truncated;
+  // ---- the request path: admit source -> classify -> native / NTP handler -> send ----
+
+  /// Stage 1: a reply to a port-0 or non-unicast source could not be sent (sendto fails
+  /// with EINVAL/EACCES) or would be a reflection towards a broadcast or multicast group,
+  /// so such datagrams are dropped before anything else is done with them.
+  bool admit_source(const Datagram& d) {
+    if (is_unicast_source(d.from)) return true;
+    ++stats.dropped_bad_source;
+    return false;
+  }
+
+  /// Stage 2, before any parsing: the access list, then the per-address rate limit (so a
+  /// denied flooder does not take rate-limit entries from others).
+  bool admit_policy(const Datagram& d) {
+    if (!opt.access.empty() && !opt.access.permits(d.from)) {
+      ++stats.dropped_denied;
+      return false;
+    }
+    if (!opt.rate_limit.enabled) return true;
+    const RateLimitStats before = limiter->stats();
+    const RateDecision r = limiter->check(d.from, read_clock_ns(CLOCK_MONOTONIC));
+    stats.rate_limit_evicted += limiter->stats().evicted - before.evicted;
+    if (r == RateDecision::kLimited) {
+      ++stats.dropped_rate_limited;
+      return false;
+    }
+    if (r == RateDecision::kLeaked) ++stats.leaked;
+    return true;
+  }
+
+  /// The last stage of both handlers: a per-datagram send error is counted, never thrown.
+  bool send_reply(UdpSocket& sock, const std::uint8_t* data, std::size_t size, const Endpoint& to) {
+    int err = 0;
+    if (sock.send_to(data, size, to, &err)) return true;
+    ++stats.send_failures;
+    if (err == EAGAIN || err == EWOULDBLOCK || err == ENOBUFS || err == ENOMEM) {
+      ++stats.send_failures_no_buffer;
+    } else {
+      ++stats.send_failures_refused;
+    }
+    stats.last_send_errno = err;
+    return false;
+  }
+
+  void answer_native(UdpSocket& sock, const Datagram& d, std::int64_t t1) {
+    const Key* key = opt.key ? &*opt.key : nullptr;
+    const ParsedNative p = parse_native(buf, d.size, key);
+    switch (p.error) {
+      case PacketError::kNone:
+        break;
+      case PacketError::kUnauthenticated:
+      case PacketError::kNoKey:
+        ++stats.dropped_unauthenticated;
+        return;
+      case PacketError::kWrongKeyId:
+      case PacketError::kBadTag:
+        ++stats.dropped_bad_tag;
+        return;
+      default:
+        ++stats.dropped_malformed;
+        return;
+    }
+    if (p.packet.type != NativeType::kRequest) {
+      ++stats.dropped_not_request;
       return;
     }
-    if (looks_native(buf, d.size)) {
-      const Key* key = opt.key ? &*opt.key : nullptr;
-      const ParsedNative p = parse_native(buf, d.size, key);
-      switch (p.error) {
-        case PacketError::kNone:
-          break;
-        case PacketError::kUnauthenticated:
-        case PacketError::kNoKey:
-          ++stats.dropped_unauthenticated;
-          return;
-        case PacketError::kWrongKeyId:
-        case PacketError::kBadTag:
-          ++stats.dropped_bad_tag;
-          return;
-        default:
-          ++stats.dropped_malformed;
-          return;
-      }
-      if (p.packet.type != NativeType::kRequest) {
-        ++stats.dropped_not_request;
-        return;
-      }
-      ClientRecord& rec = record(false, p.packet.client_id, d.from);
-      rec.address = d.from.to_string();
-      rec.last_seen_server_ns = t1;
-      ++rec.requests;
-      if (key && !replay.try_emplace(p.packet.client_id).first->second.accept(p.packet.sequence)) {
-        ++stats.dropped_replay;
-        ++rec.dropped;
-        return;
-      }
-      NativePacket r = p.packet;
-      r.type = NativeType::kResponse;
-      r.t1 = t1;
-      r.t3 = 0;
-      r.t2 = read_clock_ns(clock);
-      const std::size_t n = encode_native(r, key, out, sizeof out);
-      if (!sock.send_to(out, n, d.from)) {
-        ++stats.send_failures;
-        return;
-      }
-      ++stats.answered_native;
-      note_turnaround(r.t2 - r.t1);
+    ClientRecord& rec = record(false, p.packet.client_id, d.from);
+    rec.address = d.from.to_string();
+    rec.last_seen_server_ns = t1;
+    ++rec.requests;
+    if (key && !replay->accept(p.packet.client_id, p.packet.sequence)) {
+      ++stats.dropped_replay;
+      ++rec.dropped;
       return;
     }
+    NativePacket r = p.packet;
+    r.type = NativeType::kResponse;
+    r.t1 = t1;
+    r.t3 = 0;
+    r.t2 = read_clock_ns(clock);
+    const std::size_t n = encode_native(r, key, out, sizeof out);
+    if (!send_reply(sock, out, n, d.from)) return;
+    ++stats.answered_native;
+    note_turnaround(r.t2 - r.t1);
+  }
+
+  void answer_ntp(UdpSocket& sock, const Datagram& d, std::int64_t t1) {
     if (!opt.answer_ntp) {
       ++stats.dropped_malformed;
       return;
@@ -180,6 +229,24 @@ struct TimeServer::Impl {
     ClientRecord& rec = record(true, 0, d.from);
     rec.last_seen_server_ns = t1;
     ++rec.requests;
+    // Symmetric-key authentication (RFC 5905 sec. 7.3/9.2, chrony-compatible: ntp_auth.hpp).
+    const NtpKey* mac_key = nullptr;
+    if (opt.ntp_keys) {
+      std::uint32_t key_id = 0;
+      const NtpAuthResult auth =
+          opt.ntp_keys->verify(buf, d.size, q.mac_offset, q.packet.version, &key_id);
+      if (auth == NtpAuthResult::kNoMac && opt.ntp_require_auth) {
+        ++stats.dropped_ntp_unauthenticated;
+        ++rec.dropped;
+        return;
+      }
+      if (auth == NtpAuthResult::kUnknownKey || auth == NtpAuthResult::kBadMac) {
+        ++stats.dropped_ntp_bad_mac;
+        ++rec.dropped;
+        return;
+      }
+      if (auth == NtpAuthResult::kOk) mac_key = opt.ntp_keys->find(key_id);
+    }
     NtpServerParams params = opt.ntp;
     params.reference_unix_ns = t1;  // a server of its own clock: "synchronised now"
     const std::int64_t t2 = read_clock_ns(clock);
@@ -189,13 +256,67 @@ struct TimeServer::Impl {
       ++rec.dropped;
       return;
     }
-    const std::size_t n = encode_ntp(*reply, out, sizeof out);
-    if (!sock.send_to(out, n, d.from)) {
-      ++stats.send_failures;
+    std::size_t n = encode_ntp(*reply, out, sizeof out);
+    // With the request's key and version: no longer than the request (<= 48 + 68 bytes).
+    if (mac_key) n = append_ntp_mac(*mac_key, reply->version, out, n, sizeof out);
+    if (!send_reply(sock, out, n, d.from)) return;
+    ++stats.answered_ntp;
+    if (mac_key) ++stats.answered_ntp_authenticated;
+    note_turnaround(t2 - t1);
+  }
+
+  void answer(UdpSocket& sock, const Datagram& d) {
+    std::lock_guard<std::mutex> lock(mutex);
+    ++stats.received;
+    if (!admit_source(d)) return;
+    if (!admit_policy(d)) return;
+    const std::int64_t t1 = arrival_time(d);
+    if (d.truncated) {
+      ++stats.dropped_truncated;
       return;
     }
-    ++stats.answered_ntp;
-    note_turnaround(t2 - t1);
+    if (looks_native(buf, d.size)) {
+      answer_native(sock, d, t1);
+    } else {
+      answer_ntp(sock, d, t1);
+    }
+  }
+
+  /// Writes the replay table if it changed. The snapshot is taken under the lock and
+  /// written outside it, so readers of the statistics are not held up by the fsync.
+  void save_replay_state() {
+    if (opt.replay_state_path.empty()) return;
+    std::string text;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      last_replay_save_ns = read_clock_ns(CLOCK_MONOTONIC);
+      if (!replay->dirty()) return;
+      text = format_replay_state(replay->entries());
+      replay->clear_dirty();
+    }
+    try {
+      common::write_file_atomically(opt.replay_state_path, text);
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mutex);
+      replay->mark_dirty();
+      ++stats.replay_state_save_failures;
+      replay_save_error = e.what();
+      throw;
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    ++stats.replay_state_saves;
+    replay_save_error.clear();
+  }
+
+  /// From poll_once: about once a second, never throwing (the failure is counted).
+  void maybe_save_replay_state() {
+    if (opt.replay_state_path.empty()) return;
+    if (read_clock_ns(CLOCK_MONOTONIC) - last_replay_save_ns < 1'000'000'000) return;
+    try {
+      save_replay_state();
+    } catch (const std::exception&) {
+      // Counted and kept in replay_save_error; retried a second later.
+    }
   }
 
   double percentile(double q) const {
@@ -217,6 +338,16 @@ TimeServer::TimeServer(const TimeServerOptions& options) : impl_(std::make_uniqu
     throw std::invalid_argument("TimeServerOptions: " + m);
   impl_->opt = options;
   impl_->clock = clock_id(options.clock);
+  impl_->replay = std::make_unique<ReplayTable>(options.max_tracked_clients);
+  impl_->limiter = std::make_unique<RateLimiter>(options.rate_limit);
+  if (!options.replay_state_path.empty()) {
+    if (!load_replay_state(options.replay_state_path, options.max_tracked_clients,
+                           *impl_->replay)) {
+      // A first start: create the file now, so an unwritable place fails here, not later.
+      common::write_file_atomically(options.replay_state_path, format_replay_state({}));
+    }
+    impl_->last_replay_save_ns = read_clock_ns(CLOCK_MONOTONIC);
+  }
   for (const Endpoint& e : options.listen) {
     UdpSocket s = UdpSocket::bind(e);
     s.set_nonblocking(true);
@@ -227,7 +358,13 @@ TimeServer::TimeServer(const TimeServerOptions& options) : impl_(std::make_uniqu
   }
 }
 
-TimeServer::~TimeServer() = default;
+TimeServer::~TimeServer() {
+  try {
+    impl_->save_replay_state();
+  } catch (const std::exception&) {
+    // A destructor cannot report it; run() and save_replay_state() do.
+  }
+}
 
 std::vector<Endpoint> TimeServer::endpoints() const {
   std::vector<Endpoint> out;
@@ -239,17 +376,27 @@ void TimeServer::poll_once(std::int64_t timeout_ns) {
   const auto ready = wait_readable(impl_->fds, timeout_ns);
   for (std::size_t i : ready) {
     UdpSocket& s = impl_->sockets[i];
-    // Drain the socket, answering each request as it is read.
-    for (int k = 0; k < 256; ++k) {
-      const auto d = s.receive(impl_->buf, sizeof impl_->buf);
-      if (!d) break;
-      impl_->answer(s, *d);
+    // Drain the socket (up to 256 datagrams), one recvmmsg call per batch of 64: under a
+    // flood the system call, not the answer, is most of a datagram's cost.
+    for (int k = 0; k < 4; ++k) {
+      const std::size_t n = s.receive_many(impl_->batch.data(), sizeof impl_->buf,
+                                           impl_->batch_datagrams, UdpSocket::kMaxBatch);
+      for (std::size_t j = 0; j < n; ++j) {
+        std::memcpy(impl_->buf, impl_->batch.data() + j * sizeof impl_->buf,
+                    impl_->batch_datagrams[j].size);
+        impl_->answer(s, impl_->batch_datagrams[j]);
+      }
+      if (n < UdpSocket::kMaxBatch) break;
     }
   }
+  impl_->maybe_save_replay_state();
 }
+
+void TimeServer::save_replay_state() { impl_->save_replay_state(); }
 
 void TimeServer::run(const std::atomic<bool>& stop) {
   while (!stop.load(std::memory_order_relaxed)) poll_once(100'000'000);
+  impl_->save_replay_state();
 }
 
 ServerStats TimeServer::stats() const {
@@ -273,12 +420,14 @@ std::string TimeServer::status_json(std::size_t max_clients) const {
             [](const auto& a, const auto& b) { return a.requests > b.requests; });
   if (list.size() > max_clients) list.resize(max_clients);
   std::string out = "{";
-  char buf[512];
+  char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "\"received\":%llu,\"answered_native\":%llu,\"answered_ntp\":%llu,"
                 "\"dropped_malformed\":%llu,\"dropped_truncated\":%llu,"
                 "\"dropped_unauthenticated\":%llu,\"dropped_bad_tag\":%llu,\"dropped_replay\":%llu,"
-                "\"dropped_not_request\":%llu,\"send_failures\":%llu,\"kernel_timestamps\":%llu,"
+                "\"dropped_not_request\":%llu,\"dropped_bad_source\":%llu,"
+                "\"send_failures\":%llu,\"send_failures_no_buffer\":%llu,"
+                "\"send_failures_refused\":%llu,\"last_send_errno\":%d,\"kernel_timestamps\":%llu,"
                 "\"clients\":%llu,\"turnaround_p50_ns\":%.0f,\"turnaround_p99_ns\":%.0f,"
                 "\"turnaround_max_ns\":%.0f,",
                 static_cast<unsigned long long>(s.received),
@@ -290,11 +439,54 @@ std::string TimeServer::status_json(std::size_t max_clients) const {
                 static_cast<unsigned long long>(s.dropped_bad_tag),
                 static_cast<unsigned long long>(s.dropped_replay),
                 static_cast<unsigned long long>(s.dropped_not_request),
+                static_cast<unsigned long long>(s.dropped_bad_source),
                 static_cast<unsigned long long>(s.send_failures),
+                static_cast<unsigned long long>(s.send_failures_no_buffer),
+                static_cast<unsigned long long>(s.send_failures_refused), s.last_send_errno,
                 static_cast<unsigned long long>(s.kernel_timestamps),
                 static_cast<unsigned long long>(s.clients), s.turnaround_p50_ns,
                 s.turnaround_p99_ns, s.turnaround_max_ns);
   out += buf;
+  std::string save_error;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    save_error = impl_->replay_save_error;
+  }
+  std::snprintf(buf, sizeof buf, "\"replay_state_saves\":%llu,\"replay_state_save_failures\":%llu,",
+                static_cast<unsigned long long>(s.replay_state_saves),
+                static_cast<unsigned long long>(s.replay_state_save_failures));
+  out += buf;
+  out += "\"replay_state_error\":\"" + json_escape(save_error) + "\",";
+  std::snprintf(buf, sizeof buf,
+                "\"answered_ntp_authenticated\":%llu,\"dropped_ntp_bad_mac\":%llu,"
+                "\"dropped_ntp_unauthenticated\":%llu,",
+                static_cast<unsigned long long>(s.answered_ntp_authenticated),
+                static_cast<unsigned long long>(s.dropped_ntp_bad_mac),
+                static_cast<unsigned long long>(s.dropped_ntp_unauthenticated));
+  out += buf;
+  std::snprintf(buf, sizeof buf,
+                "\"dropped_denied\":%llu,\"dropped_rate_limited\":%llu,\"leaked\":%llu,"
+                "\"rate_limit_evicted\":%llu,",
+                static_cast<unsigned long long>(s.dropped_denied),
+                static_cast<unsigned long long>(s.dropped_rate_limited),
+                static_cast<unsigned long long>(s.leaked),
+                static_cast<unsigned long long>(s.rate_limit_evicted));
+  out += buf;
+  out += "\"rate_limit\":\"" + to_string(impl_->opt.rate_limit) + "\",";
+  out += "\"access\":\"" + json_escape(impl_->opt.access.to_string()) + "\",";
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    const auto limited = impl_->limiter->most_limited(std::min<std::size_t>(max_clients, 10));
+    out += "\"rate_limited_clients\":[";
+    for (std::size_t i = 0; i < limited.size(); ++i) {
+      std::snprintf(buf, sizeof buf, "%s{\"address\":\"%s\",\"requests\":%llu,\"limited\":%llu}",
+                    i ? "," : "", json_escape(limited[i].address).c_str(),
+                    static_cast<unsigned long long>(limited[i].requests),
+                    static_cast<unsigned long long>(limited[i].limited));
+      out += buf;
+    }
+    out += "],";
+  }
   out += "\"busiest_clients\":[";
   for (std::size_t i = 0; i < list.size(); ++i) {
     std::snprintf(buf, sizeof buf,

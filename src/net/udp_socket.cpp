@@ -157,6 +157,39 @@ void UdpSocket::set_nonblocking(bool on) {
   }
 }
 
+namespace {
+
+// A received message's description: size, truncation, sender, kernel timestamp.
+Datagram describe_datagram(msghdr& msg, std::size_t full, std::size_t capacity) {
+  Datagram d;
+  d.size = full < capacity ? full : capacity;
+  d.truncated = (msg.msg_flags & MSG_TRUNC) != 0 || full > capacity;
+  d.from = Endpoint::from_sockaddr(static_cast<const sockaddr*>(msg.msg_name), msg.msg_namelen);
+  for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET) continue;
+    bool stamp = c->cmsg_type == SCM_TIMESTAMPNS;
+#ifdef SO_TIMESTAMPNS_NEW
+    // 64-bit time_t layout on every architecture; identical to timespec on 64-bit ones.
+    stamp = stamp || c->cmsg_type == SO_TIMESTAMPNS_NEW;
+#endif
+    if (!stamp) continue;
+    if (c->cmsg_type == SCM_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
+      timespec ts{};
+      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+      d.kernel_realtime_ns = static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+      d.kernel_timestamp = true;
+    } else if (c->cmsg_len >= CMSG_LEN(2 * sizeof(std::int64_t))) {
+      std::int64_t ts[2] = {};
+      std::memcpy(ts, CMSG_DATA(c), sizeof ts);
+      d.kernel_realtime_ns = ts[0] * 1000000000LL + ts[1];
+      d.kernel_timestamp = true;
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
 std::optional<Datagram> UdpSocket::receive(std::uint8_t* buf, std::size_t capacity) {
   if (fd_ < 0) throw std::invalid_argument("UdpSocket::receive: no socket");
   sockaddr_storage from{};
@@ -186,45 +219,85 @@ std::optional<Datagram> UdpSocket::receive(std::uint8_t* buf, std::size_t capaci
       }
       throw_os_error("recvmsg on " + local.to_string(), err);
     }
-    Datagram d;
-    const auto full = static_cast<std::size_t>(n);
-    d.size = full < capacity ? full : capacity;
-    d.truncated = (msg.msg_flags & MSG_TRUNC) != 0 || full > capacity;
-    d.from = Endpoint::from_sockaddr(reinterpret_cast<const sockaddr*>(&from), msg.msg_namelen);
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level != SOL_SOCKET) continue;
-      bool stamp = c->cmsg_type == SCM_TIMESTAMPNS;
-#ifdef SO_TIMESTAMPNS_NEW
-      // 64-bit time_t layout on every architecture; identical to timespec on 64-bit ones.
-      stamp = stamp || c->cmsg_type == SO_TIMESTAMPNS_NEW;
-#endif
-      if (!stamp) continue;
-      if (c->cmsg_type == SCM_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
-        timespec ts{};
-        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
-        d.kernel_realtime_ns = static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-        d.kernel_timestamp = true;
-      } else if (c->cmsg_len >= CMSG_LEN(2 * sizeof(std::int64_t))) {
-        std::int64_t ts[2] = {};
-        std::memcpy(ts, CMSG_DATA(c), sizeof ts);
-        d.kernel_realtime_ns = ts[0] * 1000000000LL + ts[1];
-        d.kernel_timestamp = true;
-      }
-    }
-    return d;
+    return describe_datagram(msg, static_cast<std::size_t>(n), capacity);
   }
 }
 
-bool UdpSocket::send_to(const std::uint8_t* data, std::size_t size, const Endpoint& to) {
+std::size_t UdpSocket::receive_many(std::uint8_t* bufs, std::size_t capacity, Datagram* out,
+                                    std::size_t max) {
+  if (fd_ < 0) throw std::invalid_argument("UdpSocket::receive_many: no socket");
+  max = max < kMaxBatch ? max : kMaxBatch;
+  if (max == 0) return 0;
+  sockaddr_storage from[kMaxBatch];
+  iovec iov[kMaxBatch];
+  mmsghdr msgs[kMaxBatch];
+  alignas(cmsghdr) unsigned char control[kMaxBatch][CMSG_SPACE(sizeof(timespec)) + 128];
+  for (;;) {
+    for (std::size_t i = 0; i < max; ++i) {
+      iov[i] = {bufs + i * capacity, capacity};
+      msgs[i] = {};
+      msgs[i].msg_hdr.msg_name = &from[i];
+      msgs[i].msg_hdr.msg_namelen = sizeof from[i];
+      msgs[i].msg_hdr.msg_iov = &iov[i];
+      msgs[i].msg_hdr.msg_iovlen = 1;
+      msgs[i].msg_hdr.msg_control = control[i];
+      msgs[i].msg_hdr.msg_controllen = sizeof control[i];
+    }
+    // An error after the first datagram ends the batch early; recvmmsg reports it on the
+    // next call, handled as in receive().
+    const int n =
+        ::recvmmsg(fd_, msgs, static_cast<unsigned>(max), MSG_DONTWAIT | MSG_TRUNC, nullptr);
+    if (n < 0) {
+      const int err = errno;
+      if (err == EAGAIN || err == EWOULDBLOCK) return 0;
+      if (err == EINTR || is_async_network_error(err)) continue;
+      throw_os_error("recvmmsg on " + local_endpoint().to_string(), err);
+    }
+    for (int i = 0; i < n; ++i)
+      out[i] = describe_datagram(msgs[i].msg_hdr, msgs[i].msg_len, capacity);
+    return static_cast<std::size_t>(n);
+  }
+}
+
+bool is_per_datagram_send_error(int err) {
+  switch (err) {
+    case EAGAIN:
+#if EWOULDBLOCK != EAGAIN
+    case EWOULDBLOCK:
+#endif
+    case ENOBUFS:
+    case ENOMEM:
+    case ECONNREFUSED:  // an earlier ICMP port unreachable, reported on this send
+    case EINVAL:        // e.g. destination port 0
+    case EACCES:        // broadcast destination without SO_BROADCAST
+    case EPERM:         // a netfilter rule
+    case ENETUNREACH:
+    case EHOSTUNREACH:
+    case EHOSTDOWN:
+    case ENETDOWN:
+    case EADDRNOTAVAIL:  // e.g. a v4-mapped destination the stack cannot route
+    case EMSGSIZE:
+      return true;
+    default:
+      return false;
+  }
+}
+
+bool UdpSocket::send_to(const std::uint8_t* data, std::size_t size, const Endpoint& to,
+                        int* error) {
   if (fd_ < 0) throw std::invalid_argument("UdpSocket::send_to: no socket");
   if (to.family() != AF_INET && to.family() != AF_INET6) {
     throw std::invalid_argument("UdpSocket::send_to: empty destination endpoint");
   }
   for (;;) {
-    if (::sendto(fd_, data, size, MSG_NOSIGNAL, to.sockaddr_ptr(), to.len) >= 0) return true;
+    if (::sendto(fd_, data, size, MSG_NOSIGNAL, to.sockaddr_ptr(), to.len) >= 0) {
+      if (error) *error = 0;
+      return true;
+    }
     const int err = errno;
     if (err == EINTR) continue;
-    if (err == EAGAIN || err == EWOULDBLOCK || err == ENOBUFS || err == ECONNREFUSED) {
+    if (is_per_datagram_send_error(err)) {
+      if (error) *error = err;
       return false;
     }
     throw_os_error("sendto " + to.to_string() + " (" + std::to_string(size) + " bytes)", err);

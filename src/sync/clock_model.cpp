@@ -34,7 +34,8 @@ double ErrorBound::at(ServerTime s) const {
   if (!available) return std::numeric_limits<double>::infinity();
   const double a = std::fabs(static_cast<double>((s - from).count()));
   const double b = std::fabs(static_cast<double>((s - to).count()));
-  return offset_ns + slope * std::max(a, b);
+  const double beyond = std::max(0.0, static_cast<double>((s - to).count()));
+  return offset_ns + slope * std::max(a, b) + wander * beyond;
 }
 
 }  // namespace chronoscan::sync

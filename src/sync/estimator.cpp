@@ -42,6 +42,8 @@ std::string_view to_string(SyncStatus s) {
       return "synchronised";
     case SyncStatus::kUpsetRecovering:
       return "upset_recovering";
+    case SyncStatus::kHoldover:
+      return "holdover";
   }
   return "unsynchronised";
 }

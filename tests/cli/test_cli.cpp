@@ -767,3 +767,55 @@ TEST_F(Cli, LaserEvaluateFindsEveryPairing) {
   EXPECT_EQ(e["summary"]["timing_calibrations"], 4) << e["summary"].dump();
   EXPECT_EQ(e["summary"]["failures"], 0) << e["summary"].dump();  // mechanics included
 }
+
+// ---- the time service (issue 13) ------------------------------------------------------
+
+TEST_F(Cli, KeyFileOpenToOthersIsWarnedAboutAndStillUsed) {
+  const std::string hex = "00112233445566778899aabbccddeeff";
+  {
+    std::ofstream(dir_ / "open.key") << "# test key\n7 " << hex << "\n";
+    std::ofstream(dir_ / "private.key") << "7 " << hex << "\n";
+  }
+  fs::permissions(dir_ / "open.key", fs::perms(0644));
+  fs::permissions(dir_ / "private.key", fs::perms(0600));
+  const std::string serve = "sync serve --listen 127.0.0.1:0 --no-ntp --duration 0.3 --key ";
+  const auto open = run(serve + "open.key", dir_);
+  ASSERT_EQ(open.status, 0) << open.out;
+  EXPECT_NE(open.out.find("warning: open.key: accessible by group or others (mode 0644)"),
+            std::string::npos)
+      << open.out;
+  EXPECT_EQ(open.out.find(hex), std::string::npos) << "key material printed: " << open.out;
+  const auto quiet = run(serve + "private.key", dir_);
+  ASSERT_EQ(quiet.status, 0) << quiet.out;
+  EXPECT_EQ(quiet.out.find("warning"), std::string::npos) << quiet.out;
+}
+
+#ifdef CHRONOSCAN_RAW_UDP_SEND
+TEST_F(Cli, ServeSurvivesRequestsFromPortZeroAndBroadcastInANetworkNamespace) {
+  if (run_shell("unshare -n true 2>&1").status != 0) {
+    GTEST_SKIP() << "unshare -n failed (needs root / CAP_SYS_ADMIN)";
+  }
+  // Inside a private namespace: the server with --status-json and --duration (the mode
+  // that aborted with std::terminate), spoofed requests once it is up, then its exit code.
+  const std::string script =
+      "ip link set lo up || exit 90; "
+      "\"" CHRONOSCAN_CLI
+      "\" sync serve --listen 127.0.0.1:12300 --status-json status.json --duration 3 "
+      "> serve.log 2>&1 & pid=$!; "
+      "for i in $(seq 100); do [ -f status.json ] && break; sleep 0.05; done; "
+      "\"" CHRONOSCAN_RAW_UDP_SEND
+      "\" 127.0.0.1 0 127.0.0.1 12300 native 3 || exit 91; "
+      "\"" CHRONOSCAN_RAW_UDP_SEND
+      "\" 127.0.0.1 0 127.0.0.1 12300 ntp || exit 92; "
+      "\"" CHRONOSCAN_RAW_UDP_SEND
+      "\" 255.255.255.255 9 127.0.0.1 12300 native || exit 93; "
+      "wait $pid; echo serve-exit=$?";
+  const auto r = run_shell("cd '" + dir_.string() + "' && unshare -n sh -c '" + script + "' 2>&1");
+  ASSERT_NE(r.out.find("serve-exit=0"), std::string::npos) << r.out << "\nserve.log:\n"
+                                                           << slurp(dir_ / "serve.log");
+  const json status = json::parse(slurp(dir_ / "status.json"));
+  EXPECT_GE(status.value("dropped_bad_source", 0), 4) << status.dump();
+  EXPECT_EQ(status.value("answered_native", -1) + status.value("answered_ntp", -1), 0)
+      << status.dump();
+}
+#endif

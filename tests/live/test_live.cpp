@@ -21,6 +21,7 @@
 #include "chronoscan/net/udp_socket.hpp"
 #include "chronoscan/sync/exchange_csv.hpp"
 #include "chronoscan/sync/time.hpp"
+#include "support/child_process.hpp"
 
 namespace fs = std::filesystem;
 namespace cn = chronoscan::net;
@@ -29,12 +30,8 @@ using nlohmann::json;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using chronoscan::testing::slurp;
+using chronoscan::testing::wait_port;
 
 int run(const std::string& args) {
   const std::string cmd = std::string("'") + CHRONOSCAN_CLI + "' " + args;
@@ -42,67 +39,14 @@ int run(const std::string& args) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-// A background process started through the shell; stopped (SIGTERM) on destruction.
-class Background {
+// The CLI with `args` (shell words) in the background, its output appended to `log`.
+class Background : public chronoscan::testing::ChildProcess {
  public:
-  Background(const std::string& args, const fs::path& log) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const std::string cmd =
-          std::string("exec '") + CHRONOSCAN_CLI + "' " + args + " >> '" + log.string() + "' 2>&1";
-      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
+  Background(const std::string& args, const fs::path& log)
+      : ChildProcess({"/bin/sh", "-c", std::string("exec '") + CHRONOSCAN_CLI + "' " + args}, log) {
   }
-  explicit Background(pid_t pid) : pid_(pid) {}
-  ~Background() { stop(); }
-  int stop() {
-    if (pid_ <= 0) return status_;
-    ::kill(pid_, SIGTERM);
-    int st = 0;
-    for (int i = 0; i < 300 && ::waitpid(pid_, &st, WNOHANG) == 0; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    if (::waitpid(pid_, &st, WNOHANG) == 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, &st, 0);
-    }
-    status_ = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    pid_ = -1;
-    return status_;
-  }
-  bool wait(int seconds) {
-    int st = 0;
-    for (int i = 0; i < seconds * 100; ++i) {
-      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-        pid_ = -1;
-        return true;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return false;
-  }
-  int status() const { return status_; }
-
- private:
-  pid_t pid_ = -1;
-  int status_ = -1;
+  explicit Background(pid_t pid) : ChildProcess(pid) {}
 };
-
-// The port a process printed after `needle` in its log.
-int wait_port(const fs::path& log, const std::string& needle) {
-  for (int i = 0; i < 1000; ++i) {
-    std::istringstream in(slurp(log));
-    std::string line;
-    while (std::getline(in, line)) {
-      const auto at = line.find(needle);
-      if (at != std::string::npos) return std::atoi(line.c_str() + at + needle.size());
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return -1;
-}
 
 int free_port() {
   auto s = cn::UdpSocket::bind(*cn::parse_endpoint("127.0.0.1:0", nullptr));
@@ -188,6 +132,9 @@ TEST_F(Live, ImpairedPathExperiment) {
   }
   const json server = json::parse(slurp(out / "server.json"));
   EXPECT_GT(server["answered_native"].get<int>(), 500);
+  // Three clients and chronyd reach the server from the proxy's one address, under the
+  // default per-address rate limit: it must not touch them.
+  EXPECT_EQ(server.value("dropped_rate_limited", -1), 0) << server.dump();
 }
 
 // Hostile packets at a live authenticated server and at its client: all counted and
@@ -266,7 +213,12 @@ TEST_F(Live, BadPacketsAreCountedAndDropped) {
   EXPECT_GE(s["dropped_unauthenticated"].get<int>(), n_each) << s.dump(2);
   EXPECT_GE(s["dropped_replay"].get<int>(), n_each) << s.dump(2);
   const json c = json::parse(slurp(dir_ / "client.json"));
-  EXPECT_GE(c["bad_packets"].get<int>() + c["unmatched"].get<int>(), 2 * n_each) << c.dump(2);
+  // The forged replies come from the attacker's address, not the server's: since issue 13
+  // they are dropped on that ground first (wrong_source), before any parsing.
+  EXPECT_GE(c["bad_packets"].get<int>() + c["unmatched"].get<int>() + c.value("wrong_source", 0),
+            2 * n_each)
+      << c.dump(2);
+  EXPECT_GE(c.value("wrong_source", 0), 2 * n_each) << c.dump(2);
   EXPECT_EQ(c["upsets"].get<int>(), 0) << c.dump(2);
   const auto rows = read_estimates(dir_ / "est.csv");
   ASSERT_GT(rows.size(), 50u);
@@ -389,7 +341,9 @@ TEST_F(Live, QueryOverSocketAndSharedMemory) {
 
 // One server, 2000 emulated clients at 10 Hz for 10 s: under 1 % unanswered.
 TEST_F(Live, TwoThousandClients) {
-  Background server("sync serve --listen 127.0.0.1:0", dir_ / "server.log");
+  // All 2000 emulated clients send from 127.0.0.1 (20 k requests/s): one address to the
+  // per-address rate limit, so it is off here.
+  Background server("sync serve --listen 127.0.0.1:0 --ratelimit off", dir_ / "server.log");
   const int port = wait_port(dir_ / "server.log", "time on 127.0.0.1:");
   ASSERT_GT(port, 0);
   ASSERT_EQ(run("sync loadgen --server 127.0.0.1:" + std::to_string(port) +
@@ -401,4 +355,39 @@ TEST_F(Live, TwoThousandClients) {
   EXPECT_GT(r["sent"].get<int>(), 190000) << r.dump();
   EXPECT_LT(r["unanswered_fraction"].get<double>(), 0.01) << r.dump();
   EXPECT_GT(r["turnaround_p99_ns"].get<double>(), 0) << r.dump();
+}
+
+// Issue 13, fault 3: a client daemon killed -9 leaves its last snapshot in the mapping;
+// within kWriterTimeoutNs (2 s) of its last heartbeat readers report "holdover", not
+// "synchronised" (they did before: the status stayed as published, forever).
+TEST_F(Live, KilledDaemonIsSeenAsHoldover) {
+  const int port = free_port();
+  Background server("sync serve --listen 127.0.0.1:" + std::to_string(port), dir_ / "server.log");
+  ASSERT_GT(wait_port(dir_ / "server.log", "time on 127.0.0.1:"), 0);
+  const std::string shm = (dir_ / "run" / "sync.mapping").string();  // it creates run/
+  Background client("sync client --server 127.0.0.1:" + std::to_string(port) + " --shm '" + shm +
+                        "' --duration 60",
+                    dir_ / "client.log");
+  auto query = [&](const std::string& name) {
+    const fs::path out = dir_ / name;
+    EXPECT_EQ(run("sync query --shm '" + shm + "' --json > '" + out.string() + "'"), 0)
+        << slurp(dir_ / "client.log");
+    return json::parse(slurp(out), nullptr, false);
+  };
+  json before;
+  for (int i = 0; i < 40; ++i) {  // synchronised within a few seconds on loopback
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    if (!fs::exists(shm)) continue;
+    before = query("before.json");
+    if (before.is_object() && before["status"] == "synchronised") break;
+  }
+  ASSERT_TRUE(before.is_object() && before["status"] == "synchronised")
+      << before.dump() << slurp(dir_ / "client.log");
+  client.signal(SIGKILL);
+  client.stop();  // reaps it
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  const json after = query("after.json");
+  ASSERT_TRUE(after.is_object());
+  EXPECT_EQ(after["status"], "holdover") << after.dump();
+  EXPECT_TRUE(after["server_now"].is_string()) << after.dump();  // still an estimate
 }

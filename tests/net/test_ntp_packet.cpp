@@ -314,8 +314,15 @@ TEST(NtpPacket, Trailers) {
       {"EF length not a multiple of 4", 4, {extension_field(32, 30)}, NtpError::kBadLength},
       {"EF longer than the packet", 4, {extension_field(32, 36)}, NtpError::kBadLength},
       {"EF length 65532", 4, {extension_field(32, 65532)}, NtpError::kBadLength},
-      {"EFs in NTPv3", 3, {ef(28)}, NtpError::kBadLength},
-      {"EFs in NTPv3 with MAC", 3, {ef(16), mac(20)}, NtpError::kBadLength},
+      // No EFs before NTPv4: the whole trailer is a MAC, 20..68 bytes, a multiple of 4
+      // (chrony sends whole SHA-2 digests in NTPv3).
+      {"v3: 28 bytes are a MAC (SHA3-224), not an EF", 3, {ef(28)}, NtpError::kNone},
+      {"v3 SHA256 MAC (chrony)", 3, {mac(36)}, NtpError::kNone},
+      {"v2 SHA512 MAC", 2, {mac(68)}, NtpError::kNone},
+      {"v3 EF + MAC: longer than any MAC", 3, {ef(52), mac(20)}, NtpError::kBadLength},
+      {"v3 16-byte MAC", 3, {mac(16)}, NtpError::kBadLength},
+      {"v3 MAC not a multiple of 4", 3, {mac(30)}, NtpError::kBadLength},
+      {"v4 untruncated SHA256 MAC", 4, {mac(36)}, NtpError::kBadLength},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
@@ -331,6 +338,34 @@ TEST(NtpPacket, Trailers) {
     for (std::size_t n = 0; n < b.size(); ++n) {
       (void)parse_exact(std::vector<std::uint8_t>(b.begin(), b.begin() + n));
     }
+  }
+}
+
+// Where the MAC is: after the header and any extension fields; none without one.
+TEST(NtpPacket, MacOffset) {
+  struct Case {
+    int version;
+    std::vector<std::vector<std::uint8_t>> parts;
+    std::size_t offset, size;
+  };
+  const Case cases[] = {
+      {4, {}, 48, 0},
+      {4, {mac(20)}, 48, 20},
+      {4, {mac(24)}, 48, 24},
+      {4, {ef(28)}, 76, 0},
+      {4, {ef(16), ef(32), mac(24)}, 96, 24},
+      {3, {mac(36)}, 48, 36},
+      {1, {mac(68)}, 48, 68},
+  };
+  for (const auto& c : cases) {
+    std::vector<std::uint8_t> b(std::begin(kHandBuilt), std::end(kHandBuilt));
+    b[0] = static_cast<std::uint8_t>((b[0] & 0xC7) | (c.version << 3));
+    for (const auto& part : c.parts) b.insert(b.end(), part.begin(), part.end());
+    const auto r = parse_exact(b);
+    ASSERT_TRUE(r.ok()) << net::to_string(r.error);
+    EXPECT_EQ(r.mac_offset, c.offset) << "version " << c.version << ", " << b.size() << " bytes";
+    EXPECT_EQ(r.mac_size, c.size) << "version " << c.version << ", " << b.size() << " bytes";
+    EXPECT_EQ(r.has_mac(), c.size != 0);
   }
 }
 

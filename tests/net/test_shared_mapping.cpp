@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "chronoscan/net/clock_source.hpp"
 #include "chronoscan/net/shared_mapping.hpp"
 #include "support/temp_dir.hpp"
 
@@ -47,7 +48,7 @@ std::string unique_shm_name() {
 cn::MappingSnapshot snapshot_for(std::uint64_t k) {
   cn::MappingSnapshot s;
   s.valid = k % 2 == 0;
-  s.status = static_cast<cs::SyncStatus>(k % 4);
+  s.status = static_cast<cs::SyncStatus>(k % 5);
   s.exchanges = k;
   s.upsets = 3 * k + 1;
   s.updated_local_ns = -static_cast<std::int64_t>(7 * k);
@@ -61,6 +62,8 @@ cn::MappingSnapshot snapshot_for(std::uint64_t k) {
   s.bound.slope = static_cast<double>(k) * 1e-9;
   s.bound.from = cs::ServerTime::from_ns(static_cast<std::int64_t>(k));
   s.bound.to = cs::ServerTime::from_ns(static_cast<std::int64_t>(2 * k));
+  s.bound.wander = static_cast<double>(k) * 1e-10;
+  s.holdover_after_ns = static_cast<std::int64_t>(17 * k);
   cn::ClockEmulation& e = s.local_clock;
   e.enabled = k % 5 == 0;
   e.skew_ppm = static_cast<double>(k % 1000) * 0.1;
@@ -95,6 +98,8 @@ cn::MappingSnapshot snapshot_for(std::uint64_t k) {
   if (s.bound.offset_ns != e.bound.offset_ns) return differs("bound.offset_ns");
   if (s.bound.slope != e.bound.slope) return differs("bound.slope");
   if (s.bound.from != e.bound.from || s.bound.to != e.bound.to) return differs("bound window");
+  if (s.bound.wander != e.bound.wander) return differs("bound.wander");
+  if (s.holdover_after_ns != e.holdover_after_ns) return differs("holdover_after_ns");
   const auto& a = s.local_clock;
   const auto& b = e.local_clock;
   if (a.enabled != b.enabled || a.skew_ppm != b.skew_ppm || a.offset_ms != b.offset_ms ||
@@ -185,7 +190,7 @@ TEST(SharedMapping, RoundTripEveryField) {
   // Extreme values survive bit for bit.
   cn::MappingSnapshot x;
   x.valid = true;
-  x.status = cs::SyncStatus::kUpsetRecovering;
+  x.status = cs::SyncStatus::kHoldover;
   x.exchanges = ~std::uint64_t{0};
   x.updated_local_ns = std::numeric_limits<std::int64_t>::min();
   x.model.anchor = cs::ServerTime::from_ns(std::numeric_limits<std::int64_t>::max());
@@ -201,7 +206,7 @@ TEST(SharedMapping, RoundTripEveryField) {
   EXPECT_TRUE(std::signbit(s->model.anchor_offset_frac));
   EXPECT_EQ(s->model.skew, 5e-324);
   EXPECT_EQ(s->bound.offset_ns, std::numeric_limits<double>::infinity());
-  EXPECT_EQ(s->status, cs::SyncStatus::kUpsetRecovering);
+  EXPECT_EQ(s->status, cs::SyncStatus::kHoldover);
 }
 
 TEST(SharedMapping, PublisherSetsModeAndUnlinksOnDestruction) {
@@ -215,7 +220,7 @@ TEST(SharedMapping, PublisherSetsModeAndUnlinksOnDestruction) {
     struct stat st {};
     ASSERT_EQ(::stat(path.c_str(), &st), 0);
     EXPECT_EQ(st.st_mode & 0777, 0644u);
-    EXPECT_EQ(static_cast<std::size_t>(st.st_size), 64 + 8 * 54u);
+    EXPECT_EQ(static_cast<std::size_t>(st.st_size), 64 + 8 * 56u);
     reader = cn::MappingReader::open(path, nullptr);
     ASSERT_TRUE(reader.has_value());
     EXPECT_FALSE(reader->closed());
@@ -227,27 +232,24 @@ TEST(SharedMapping, PublisherSetsModeAndUnlinksOnDestruction) {
   EXPECT_FALSE(reader->read().has_value());
 }
 
-TEST(SharedMapping, PosixSharedMemoryName) {
+// Issue 13, fault 2: POSIX shared-memory names live in the world-writable /dev/shm, where
+// any user can create the name first (the daemon then refused to start, and readers
+// attached to the impostor). They are refused, with a message saying what to use instead.
+TEST(SharedMapping, PosixSharedMemoryNamesAreRefused) {
   const std::string name = unique_shm_name();
-  {
+  try {
     cn::MappingPublisher pub(name);
-    pub.publish(snapshot_for(42));
-    std::string error;
-    auto reader = cn::MappingReader::open(name, &error);
-    ASSERT_TRUE(reader.has_value()) << error;
-    auto s = reader->read();
-    ASSERT_TRUE(s.has_value());
-    EXPECT_EQ(s->exchanges, 42u);
-    // On Linux the object is a tmpfs file under /dev/shm, readable by path as well.
-    if (fs::exists("/dev/shm" + name)) {
-      auto by_path = cn::MappingReader::open("/dev/shm" + name, &error);
-      ASSERT_TRUE(by_path.has_value()) << error;
-      EXPECT_EQ(by_path->read()->exchanges, 42u);
-    }
+    FAIL() << "a shared-memory name was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/dev/shm"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/run/chronoscan/sync.mapping"), std::string::npos)
+        << e.what();
   }
+  EXPECT_FALSE(fs::exists("/dev/shm" + name));
   std::string error;
   EXPECT_FALSE(cn::MappingReader::open(name, &error).has_value());
-  EXPECT_NE(error.find(name), std::string::npos) << error;
+  EXPECT_NE(error.find("shared-memory name"), std::string::npos) << error;
 }
 
 TEST(SharedMapping, InvalidNames) {
@@ -263,7 +265,7 @@ TEST(SharedMapping, InvalidNames) {
 TEST(SharedMapping, ReaderRejectsMissingGarbageAndWrongLayout) {
   TempDir dir;
   const std::string image = valid_image(dir);
-  ASSERT_EQ(image.size(), 64 + 8 * 54u);
+  ASSERT_EQ(image.size(), 64 + 8 * 56u);
   ASSERT_EQ(word_at(image, 0), cn::kMappingMagic);
   ASSERT_EQ(word_at(image, 8), cn::kMappingLayoutVersion);
   {
@@ -301,7 +303,7 @@ TEST(SharedMapping, ReaderRejectsMissingGarbageAndWrongLayout) {
       {"text", "hello, this is not a clock mapping at all; it has no magic word in it\n",
        "wrong magic"},
       {"zeros", std::string(image.size(), '\0'), "not initialised"},
-      {"wrong version", wrong_version, "layout version 2"},
+      {"wrong version", wrong_version, "layout version 3"},
       {"wrong payload size", wrong_payload, "size"},
   };
   for (const auto& c : cases) {
@@ -332,7 +334,7 @@ TEST(SharedMapping, ReadRejectsInsaneOrStalledPayload) {
     std::uint64_t value;
   };
   const Case cases[] = {
-      {"status out of range", 64 + 8 * 1, 4},
+      {"status out of range", 64 + 8 * 1, 5},
       {"valid not a bool", 64 + 8 * 0, 2},
       {"too many steps", 64 + 8 * 19, 9},
       {"emulation out of range", 64 + 8 * 17, 0x7ff0000000000000},  // skew_ppm = inf
@@ -346,8 +348,7 @@ TEST(SharedMapping, ReadRejectsInsaneOrStalledPayload) {
     EXPECT_FALSE(reader->read().has_value());
   }
   // A writer that died midway leaves the sequence odd: read() gives up after its bounded
-  // retries instead of waiting (a hang would end at the ctest timeout; how quickly it gives
-  // up is not asserted here: a timed unit test failed once under ASan on a loaded machine).
+  // retries instead of waiting (see OddSequenceFailsFastUntilItChanges).
   write_bytes(path, image);
   patch_word(path, 48, word_at(image, 48) + 1);
   auto reader = cn::MappingReader::open(path, nullptr);
@@ -400,7 +401,7 @@ TEST(SharedMapping, StaleObjectsAreReplacedOrTakenOver) {
     EXPECT_TRUE(cn::MappingReader::open(path, nullptr).has_value());
   }
   {
-    const std::string path = dir.file("v2");
+    const std::string path = dir.file("other-version");
     std::string v2 = image;
     const std::uint64_t version = cn::kMappingLayoutVersion + 1;
     std::memcpy(&v2[8], &version, 8);
@@ -591,4 +592,291 @@ TEST(SharedMappingStress, ThreadsShareOneReader) {
   for (auto& t : readers) t.join();
   EXPECT_EQ(torn.load(), 0u);
   EXPECT_GT(copies.load(), 100u);
+}
+
+// ---- issue 13, fault 2: whom a reader trusts ------------------------------------------
+
+namespace {
+
+constexpr uid_t kNobody = 65534;
+
+/// A valid, open mapping image written by hand at `path` (mode 0644, owned by us).
+void write_image(const std::string& path, const std::string& image) {
+  write_bytes(path, image);
+  ASSERT_EQ(::chmod(path.c_str(), 0644), 0);
+}
+
+::testing::AssertionResult refused(const std::string& path, const std::string& why,
+                                   const cn::MappingReaderOptions& options = {}) {
+  std::string error;
+  if (cn::MappingReader::open(path, &error, options).has_value()) {
+    return ::testing::AssertionFailure() << path << " was trusted";
+  }
+  if (error.find(path) == std::string::npos || error.find(why) == std::string::npos) {
+    return ::testing::AssertionFailure()
+           << "the message does not name '" << path << "' and '" << why << "': " << error;
+  }
+  return ::testing::AssertionSuccess() << error;
+}
+
+}  // namespace
+
+// An impostor (another local user) creates the mapping first: a root reader read +3600 s,
+// "synchronised" from it. Its file is not trusted, unless its uid is trusted explicitly.
+TEST(SharedMappingTrust, FileOwnedByAnotherUserIsRefused) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to create a file owned by another uid";
+  TempDir dir;
+  const std::string image = valid_image(dir);
+  const std::string path = dir.file("impostor");
+  write_image(path, image);
+  ASSERT_EQ(::chown(path.c_str(), kNobody, kNobody), 0);
+  EXPECT_TRUE(refused(path, "owned by uid 65534, which is not trusted"));
+  // The daemon's user, when it is trusted explicitly.
+  cn::MappingReaderOptions daemon_user;
+  daemon_user.trusted_uids = {kNobody};
+  std::string error;
+  auto reader = cn::MappingReader::open(path, &error, daemon_user);
+  ASSERT_TRUE(reader.has_value()) << error;
+  EXPECT_EQ(reader->read()->exchanges, 4u);
+}
+
+TEST(SharedMappingTrust, FileWritableByOthersIsRefused) {
+  TempDir dir;
+  const std::string image = valid_image(dir);
+  const std::string path = dir.file("world-writable");
+  write_image(path, image);
+  ASSERT_EQ(::chmod(path.c_str(), 0666), 0);
+  EXPECT_TRUE(refused(path, "mode 0666 is writable by group or others"));
+  ASSERT_EQ(::chmod(path.c_str(), 0664), 0);
+  EXPECT_TRUE(refused(path, "mode 0664"));
+  ASSERT_EQ(::chmod(path.c_str(), 0644), 0);
+  EXPECT_TRUE(cn::MappingReader::open(path, nullptr).has_value());
+}
+
+// A trusted file in a directory others can write is not trusted: they could replace it.
+TEST(SharedMappingTrust, UnsafeDirectoriesAreRefused) {
+  TempDir dir;
+  const std::string image = valid_image(dir);
+  const std::string sub = dir.file("open");
+  ASSERT_EQ(::mkdir(sub.c_str(), 0755), 0);
+  const std::string path = sub + "/mapping";
+  write_image(path, image);
+  ASSERT_TRUE(cn::MappingReader::open(path, nullptr).has_value());
+
+  ASSERT_EQ(::chmod(sub.c_str(), 0777), 0);  // not sticky
+  EXPECT_TRUE(refused(path, "directory '" + sub + "' (mode 0777) is writable by group or others"));
+  ASSERT_EQ(::chmod(sub.c_str(), 0775), 0);
+  EXPECT_TRUE(refused(path, "(mode 0775)"));
+  // Sticky and owned by root, like /tmp: others cannot replace a trusted file there.
+  ASSERT_EQ(::chmod(sub.c_str(), 01777), 0);
+  if (::geteuid() == 0) {
+    EXPECT_TRUE(cn::MappingReader::open(path, nullptr).has_value());
+  } else {
+    EXPECT_TRUE(refused(path, "writable by group or others"));
+  }
+  ASSERT_EQ(::chmod(sub.c_str(), 0755), 0);
+
+  // An ancestor further up counts as well, and the path is resolved first.
+  const std::string deep = sub + "/deeper";
+  ASSERT_EQ(::mkdir(deep.c_str(), 0755), 0);
+  write_image(deep + "/mapping", image);
+  ASSERT_EQ(::chmod(sub.c_str(), 0757), 0);
+  EXPECT_TRUE(refused(deep + "/mapping", "directory '" + sub + "' (mode 0757)"));
+  const std::string via_link = dir.file("link-to-deeper");
+  ASSERT_EQ(::symlink(deep.c_str(), via_link.c_str()), 0);
+  EXPECT_TRUE(refused(via_link + "/mapping", "directory '" + sub + "'"));
+  ASSERT_EQ(::chmod(sub.c_str(), 0755), 0);
+  EXPECT_TRUE(cn::MappingReader::open(via_link + "/mapping", nullptr).has_value());
+
+  if (::geteuid() == 0) {
+    ASSERT_EQ(::chown(sub.c_str(), kNobody, kNobody), 0);
+    EXPECT_TRUE(refused(path, "directory '" + sub + "' is owned by uid 65534"));
+  }
+}
+
+// A hard link (another user may link a trusted file into a directory of theirs, and it
+// keeps the file's owner and mode) and a symbolic link as the final component.
+TEST(SharedMappingTrust, LinksAreRefused) {
+  TempDir dir;
+  const std::string image = valid_image(dir);
+  const std::string path = dir.file("mapping");
+  write_image(path, image);
+  const std::string hard = dir.file("hard-link");
+  ASSERT_EQ(::link(path.c_str(), hard.c_str()), 0);
+  EXPECT_TRUE(refused(hard, "has 2 hard links"));
+  EXPECT_TRUE(refused(path, "has 2 hard links"));
+  ASSERT_EQ(::unlink(hard.c_str()), 0);
+  ASSERT_TRUE(cn::MappingReader::open(path, nullptr).has_value());
+  const std::string soft = dir.file("symlink");
+  ASSERT_EQ(::symlink(path.c_str(), soft.c_str()), 0);
+  EXPECT_TRUE(refused(soft, "symbolic link"));
+}
+
+// ---- issue 13, fault 2: where the daemon may publish ----------------------------------
+
+TEST(SharedMappingTrust, PublisherCreatesItsDirectory) {
+  TempDir dir;
+  const std::string sub = dir.file("run-chronoscan");
+  const mode_t old_mask = ::umask(077);
+  {
+    cn::MappingPublisher pub(sub + "/sync.mapping");
+    ::umask(old_mask);
+    struct stat st {};
+    ASSERT_EQ(::stat(sub.c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 07777, 0755u);  // readers of other users can reach the file
+    EXPECT_EQ(st.st_uid, ::geteuid());
+    pub.publish(snapshot_for(6));
+    auto reader = cn::MappingReader::open(sub + "/sync.mapping", nullptr);
+    ASSERT_TRUE(reader.has_value());
+    EXPECT_EQ(reader->read()->exchanges, 6u);
+  }
+  ::umask(old_mask);
+}
+
+TEST(SharedMappingTrust, PublisherRefusesAnUnsafeDirectory) {
+  TempDir dir;
+  const std::string sub = dir.file("shared");
+  ASSERT_EQ(::mkdir(sub.c_str(), 0755), 0);
+  auto refuses = [&](const std::string& why) {
+    try {
+      cn::MappingPublisher pub(sub + "/sync.mapping");
+      ADD_FAILURE() << "published in " << sub;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("directory '" + sub + "'"), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(sub + "/sync.mapping"));
+  };
+  ASSERT_EQ(::chmod(sub.c_str(), 0777), 0);
+  refuses("writable by group or others");
+  // Sticky (like /tmp and /dev/shm): others still can create the name first.
+  ASSERT_EQ(::chmod(sub.c_str(), 01777), 0);
+  refuses("anyone can create the name there first");
+  ASSERT_EQ(::chmod(sub.c_str(), 0775), 0);
+  refuses("(mode 0775)");
+  if (::geteuid() == 0) {
+    ASSERT_EQ(::chmod(sub.c_str(), 0755), 0);
+    ASSERT_EQ(::chown(sub.c_str(), kNobody, kNobody), 0);
+    refuses("owned by uid 65534");
+  }
+}
+
+// The daemon-side denial of service: another user's junk at the old fixed name, or in a
+// shared directory, does not stop a publisher in its own directory.
+TEST(SharedMappingTrust, OtherUsersJunkElsewhereDoesNotMatter) {
+  TempDir dir;
+  const std::string junk_dir = dir.file("tmp");
+  ASSERT_EQ(::mkdir(junk_dir.c_str(), 0755), 0);
+  ASSERT_EQ(::chmod(junk_dir.c_str(), 01777), 0);
+  write_bytes(junk_dir + "/sync.mapping", "squatted\n");
+  if (::geteuid() == 0) {
+    ASSERT_EQ(::chown((junk_dir + "/sync.mapping").c_str(), kNobody, kNobody), 0);
+  }
+  const std::string own = dir.file("own");
+  cn::MappingPublisher pub(own + "/sync.mapping");
+  pub.publish(snapshot_for(12));
+  auto reader = cn::MappingReader::open(own + "/sync.mapping", nullptr);
+  ASSERT_TRUE(reader.has_value());
+  EXPECT_EQ(reader->read()->exchanges, 12u);
+}
+
+// ---- issue 13, fault 3: heartbeat and holdover ----------------------------------------
+
+TEST(SharedMappingHeartbeat, PublishAndHeartbeatStoreTheRawClock) {
+  TempDir dir;
+  const std::string path = dir.file("mapping");
+  const std::int64_t t0 = cn::read_clock_ns(CLOCK_MONOTONIC_RAW);
+  cn::MappingPublisher pub(path);
+  auto reader = cn::MappingReader::open(path, nullptr);
+  ASSERT_TRUE(reader.has_value());
+  auto s = reader->read();
+  ASSERT_TRUE(s.has_value());
+  const std::int64_t t1 = cn::read_clock_ns(CLOCK_MONOTONIC_RAW);
+  EXPECT_GE(s->heartbeat_raw_ns, t0);  // the constructor's snapshot is a heartbeat too
+  EXPECT_LE(s->heartbeat_raw_ns, t1);
+
+  cn::MappingSnapshot in = snapshot_for(2);
+  in.heartbeat_raw_ns = 42;  // ignored by publish()
+  pub.publish(in);
+  const std::int64_t t2 = cn::read_clock_ns(CLOCK_MONOTONIC_RAW);
+  s = reader->read();
+  ASSERT_TRUE(s.has_value());
+  EXPECT_GE(s->heartbeat_raw_ns, t1);
+  EXPECT_LE(s->heartbeat_raw_ns, t2);
+  const std::uint64_t generation = s->generation;
+
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  const std::int64_t t3 = cn::read_clock_ns(CLOCK_MONOTONIC_RAW);
+  pub.heartbeat();
+  s = reader->read();
+  ASSERT_TRUE(s.has_value());
+  EXPECT_GE(s->heartbeat_raw_ns, t3);
+  EXPECT_EQ(s->generation, generation);  // the snapshot itself is unchanged
+  EXPECT_TRUE(consistent(*s));
+}
+
+// effective_status is a pure function: synthetic times, no sleeping.
+TEST(SharedMappingHeartbeat, EffectiveStatus) {
+  cn::MappingSnapshot s;
+  s.valid = true;
+  s.status = cs::SyncStatus::kSynchronised;
+  s.updated_local_ns = 1'000'000'000'000;
+  s.heartbeat_raw_ns = 5'000'000'000'000;
+  s.holdover_after_ns = 3'000'000'000;
+  const std::int64_t local = s.updated_local_ns;
+  const std::int64_t raw = s.heartbeat_raw_ns;
+  using cs::SyncStatus;
+  EXPECT_EQ(cn::effective_status(s, local, raw), SyncStatus::kSynchronised);
+  // No exchange used for holdover_after_ns (local clock), the writer alive.
+  EXPECT_EQ(cn::effective_status(s, local + 3'000'000'000, raw), SyncStatus::kSynchronised);
+  EXPECT_EQ(cn::effective_status(s, local + 3'000'000'001, raw), SyncStatus::kHoldover);
+  // The writer's heartbeat stopped (raw clock), the last exchange recent.
+  EXPECT_EQ(cn::effective_status(s, local, raw + cn::kWriterTimeoutNs), SyncStatus::kSynchronised);
+  EXPECT_EQ(cn::effective_status(s, local, raw + cn::kWriterTimeoutNs + 1), SyncStatus::kHoldover);
+  // Other published states become holdover as well; nothing valid stays unsynchronised.
+  s.status = cs::SyncStatus::kConverging;
+  EXPECT_EQ(cn::effective_status(s, local, raw), SyncStatus::kConverging);
+  EXPECT_EQ(cn::effective_status(s, local, raw + 3'000'000'000), SyncStatus::kHoldover);
+  s.valid = false;
+  EXPECT_EQ(cn::effective_status(s, local, raw + 3'000'000'000), SyncStatus::kUnsynchronised);
+  s.valid = true;
+  // holdover_after_ns 0: no age limit; heartbeat_raw_ns 0: no heartbeat known (in-process).
+  s.holdover_after_ns = 0;
+  EXPECT_EQ(cn::effective_status(s, local + 1'000'000'000'000, raw), SyncStatus::kConverging);
+  s.heartbeat_raw_ns = 0;
+  EXPECT_EQ(cn::effective_status(s, local, raw), SyncStatus::kConverging);
+}
+
+// ---- issue 13, fault 5: a writer that died mid-write ----------------------------------
+
+// Before the fix every read() of such a mapping spun 31 times and called sched_yield 96
+// times (~130 us) until the daemon was restarted; now only the first read does.
+TEST(SharedMapping, OddSequenceFailsFastUntilItChanges) {
+  TempDir dir;
+  const std::string image = valid_image(dir);
+  const std::string path = dir.file("crashed-mid-write");
+  write_bytes(path, image);
+  patch_word(path, 48, word_at(image, 48) + 1);  // the sequence left odd
+  auto reader = cn::MappingReader::open(path, nullptr);
+  ASSERT_TRUE(reader.has_value());
+  EXPECT_EQ(reader->retries(), 0u);
+  EXPECT_FALSE(reader->read().has_value());
+  const std::uint64_t first = reader->retries();
+  EXPECT_GT(first, 0u);  // the bounded retries, once
+  for (int i = 0; i < 1000; ++i) EXPECT_FALSE(reader->read().has_value());
+  EXPECT_EQ(reader->retries(), first);  // no retry (no spin, no sched_yield) since
+  // A moved reader keeps what it learnt.
+  cn::MappingReader moved = std::move(*reader);
+  EXPECT_FALSE(moved.read().has_value());
+  EXPECT_EQ(moved.retries(), first);
+
+  // A new writer takes the object over (clearing the odd sequence): reads work again.
+  cn::MappingPublisher pub(path);
+  EXPECT_FALSE(pub.created());
+  pub.publish(snapshot_for(30));
+  const auto s = moved.read();
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->exchanges, 30u);
+  EXPECT_EQ(moved.retries(), first);
 }

@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -14,6 +16,7 @@
 #include <vector>
 
 #include "chronoscan/net/clock_source.hpp"
+#include "chronoscan/net/query_socket.hpp"
 #include "chronoscan/net/shared_mapping.hpp"
 #include "chronoscan/net/time_client.hpp"
 #include "support/temp_dir.hpp"
@@ -63,7 +66,9 @@ TEST(TimeClient, OpenFailsWithAMessageNamingTheObject) {
   EXPECT_FALSE(cn::TimeClient::open(path, &error).has_value());
   EXPECT_NE(error.find(path), std::string::npos) << error;
   EXPECT_FALSE(cn::TimeClient::open(path).has_value());  // error is optional
-  EXPECT_STREQ(cn::kDefaultMappingName, "/chronoscan-sync");
+  // Issue 13: a file in the daemon's own directory, not a name in world-writable /dev/shm.
+  EXPECT_STREQ(cn::kDefaultMappingName, "/run/chronoscan/sync.mapping");
+  EXPECT_STREQ(cn::kDefaultMappingPath, cn::kDefaultMappingName);
 }
 
 TEST(TimeClient, InvalidMappingGivesUnsynchronised) {
@@ -277,4 +282,159 @@ TEST(TimeClient, ConcurrentCallersWhileTheDaemonPublishes) {
   for (auto& th : threads) th.join();
   EXPECT_EQ(failures.load(), 0);
   EXPECT_GT(calls.load(), 100u);
+}
+
+// ---- issue 13 --------------------------------------------------------------------------
+
+// Fault 2: an impostor's mapping (another user's file) is not attached to, neither at open
+// nor when the client re-attaches after the daemon has gone.
+TEST(TimeClient, RefusesAnImpostorsMapping) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to create a file owned by another uid";
+  TempDir dir;
+  const std::string path = dir.file("mapping");
+  {
+    // The impostor's +3600 s, bound 1 ns, "synchronised".
+    cn::MappingPublisher pub(path);
+    cn::MappingSnapshot s = valid_snapshot(raw_now());
+    s.model.anchor_offset = s.model.anchor_offset - cs::Duration(3'600'000'000'000);
+    s.bound.offset_ns = 1;
+    s.bound.slope = 0;
+    pub.publish(s);
+    ASSERT_EQ(::chown(path.c_str(), 65534, 65534), 0);
+    std::string error;
+    EXPECT_FALSE(cn::TimeClient::open(path, &error).has_value());
+    EXPECT_NE(error.find("owned by uid 65534, which is not trusted"), std::string::npos) << error;
+    EXPECT_NE(error.find(path), std::string::npos) << error;
+    cn::MappingReaderOptions trusting;
+    trusting.trusted_uids = {65534};
+    EXPECT_TRUE(cn::TimeClient::open(path, &error, trusting).has_value()) << error;
+    ASSERT_EQ(::chown(path.c_str(), 0, 0), 0);  // so that the publisher can unlink it
+  }
+  // Re-attach: the genuine daemon goes away and an impostor's file takes its place.
+  std::optional<cn::TimeClient> client;
+  {
+    cn::MappingPublisher pub(path);
+    pub.publish(valid_snapshot(raw_now()));
+    client = cn::TimeClient::open(path, nullptr);
+    ASSERT_TRUE(client.has_value());
+    EXPECT_TRUE(client->now_server().valid);
+  }
+  {
+    cn::MappingPublisher impostor(path);
+    impostor.publish(valid_snapshot(raw_now()));
+    ASSERT_EQ(::chown(path.c_str(), 65534, 65534), 0);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(400);
+    while (std::chrono::steady_clock::now() < deadline) {
+      EXPECT_FALSE(client->now_server().valid);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_EQ(::chown(path.c_str(), 0, 0), 0);
+  }
+}
+
+// Fault 3: no exchange used for holdover_after_ns (the server unreachable) -> kHoldover,
+// from the very snapshot the daemon published as "synchronised".
+TEST(TimeClient, ReportsHoldoverWhenNoExchangeForTooLong) {
+  TempDir dir;
+  const std::string path = dir.file("mapping");
+  cn::MappingPublisher pub(path);
+  const std::int64_t now = raw_now();
+  cn::MappingSnapshot s = valid_snapshot(now - 10'000'000'000);  // last exchange 10 s ago
+  s.holdover_after_ns = 5'000'000'000;
+  pub.publish(s);
+  auto client = cn::TimeClient::open(path, nullptr);
+  ASSERT_TRUE(client.has_value());
+  EXPECT_EQ(client->snapshot()->status, cs::SyncStatus::kSynchronised);  // as published
+  EXPECT_EQ(client->now_server().status, cs::SyncStatus::kHoldover);
+  EXPECT_EQ(client->to_server_time(cs::ClientTime::from_ns(now)).status, cs::SyncStatus::kHoldover);
+  EXPECT_EQ(client->to_local_time(cs::ServerTime::from_ns(0)).status, cs::SyncStatus::kHoldover);
+  s.holdover_after_ns = 60'000'000'000;
+  pub.publish(s);
+  EXPECT_EQ(client->now_server().status, cs::SyncStatus::kSynchronised);
+}
+
+// Fault 3: the bound grows with the wander term beyond the last exchange.
+TEST(TimeClient, BoundGrowsWithTheWanderTerm) {
+  TempDir dir;
+  const std::string path = dir.file("mapping");
+  cn::MappingPublisher pub(path);
+  const std::int64_t now = raw_now();
+  cn::MappingSnapshot s = valid_snapshot(now);
+  pub.publish(s);
+  auto client = cn::TimeClient::open(path, nullptr);
+  ASSERT_TRUE(client.has_value());
+  const cs::ClientTime later = cs::ClientTime::from_ns(now + 25'000'000'000);  // 25 s on
+  const double without = client->to_server_time(later).error_bound_ns;
+  s.bound.wander = 2e-6;  // 2 PPM
+  pub.publish(s);
+  const auto with = client->to_server_time(later);
+  const double beyond = static_cast<double>((with.time - s.bound.to).count());
+  EXPECT_NEAR(beyond, 25e9, 1e6);
+  EXPECT_DOUBLE_EQ(with.error_bound_ns, without + 2e-6 * beyond);  // +50 us
+  EXPECT_EQ(with.error_bound_ns, s.bound.at(with.time));
+  // Inside the data window there is nothing to add.
+  const cs::ServerTime inside = s.bound.to - cs::Duration(1'000'000'000);
+  EXPECT_EQ(client->to_local_time(inside).error_bound_ns, s.bound.at(inside));
+  s.bound.wander = 0;
+  EXPECT_EQ(client->to_local_time(inside).error_bound_ns, s.bound.at(inside));
+}
+
+// Fault 3: a writer that stops showing it is alive (killed -9, hung) is seen as dead after
+// kWriterTimeoutNs: one real wait, for two mappings at once, one of them kept alive.
+TEST(TimeClient, ReportsHoldoverWhenTheHeartbeatStops) {
+  TempDir dir;
+  cn::MappingPublisher dead(dir.file("dead"));
+  cn::MappingPublisher alive(dir.file("alive"));
+  dead.publish(valid_snapshot(raw_now()));
+  alive.publish(valid_snapshot(raw_now()));
+  auto d = cn::TimeClient::open(dir.file("dead"), nullptr);
+  auto a = cn::TimeClient::open(dir.file("alive"), nullptr);
+  ASSERT_TRUE(d.has_value() && a.has_value());
+  EXPECT_EQ(d->now_server().status, cs::SyncStatus::kSynchronised);
+  const auto end = std::chrono::steady_clock::now() +
+                   std::chrono::nanoseconds(cn::kWriterTimeoutNs + 500'000'000);
+  while (std::chrono::steady_clock::now() < end) {
+    alive.heartbeat();
+    EXPECT_EQ(a->now_server().status, cs::SyncStatus::kSynchronised);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  const auto r = d->now_server();
+  EXPECT_TRUE(r.valid);                            // still a usable estimate ...
+  EXPECT_EQ(r.status, cs::SyncStatus::kHoldover);  // ... but not a synchronised one
+  EXPECT_EQ(a->now_server().status, cs::SyncStatus::kSynchronised);
+  dead.heartbeat();  // it comes back
+  EXPECT_EQ(d->now_server().status, cs::SyncStatus::kSynchronised);
+}
+
+// The daemon's query socket reports what TimeClient reports for the same snapshot.
+TEST(TimeClient, QuerySocketRepliesAgreeWithTheClient) {
+  TempDir dir;
+  const std::string path = dir.file("mapping");
+  cn::MappingPublisher pub(path);
+  const std::int64_t now = raw_now();
+  cn::MappingSnapshot s = valid_snapshot(now - 10'000'000'000);
+  s.holdover_after_ns = 5'000'000'000;
+  s.bound.wander = 1e-6;
+  pub.publish(s);
+  auto client = cn::TimeClient::open(path, nullptr);
+  ASSERT_TRUE(client.has_value());
+  const cs::ClientTime local = cs::ClientTime::from_ns(now);
+  const auto r = client->to_server_time(local);
+  ASSERT_EQ(r.status, cs::SyncStatus::kHoldover);
+  auto shortest = [](double x) {
+    char buffer[64];
+    return std::string(buffer, std::to_chars(buffer, buffer + sizeof buffer, x).ptr);
+  };
+  const std::string to_server = cn::query_to_server_json(s, local, local);
+  EXPECT_NE(to_server.find("\"status\": \"holdover\""), std::string::npos) << to_server;
+  EXPECT_NE(to_server.find("\"error_bound_s\": " + shortest(r.error_bound_ns * 1e-9)),
+            std::string::npos)
+      << to_server;
+  const std::string status = cn::query_status_json(s, local);
+  EXPECT_NE(status.find("\"status\": \"holdover\""), std::string::npos) << status;
+  EXPECT_NE(status.find("\"error_bound_now_s\": " + shortest(r.error_bound_ns * 1e-9)),
+            std::string::npos)
+      << status;
+  const std::string to_local = cn::query_to_local_json(s, r.time, local);
+  EXPECT_NE(to_local.find("\"status\": \"holdover\""), std::string::npos) << to_local;
 }

@@ -92,6 +92,10 @@ class ReplayWindow {
 std::array<std::uint8_t, Key::kTagSize> hmac_sha256(const std::uint8_t* key, std::size_t key_size,
                                                     const std::uint8_t* data, std::size_t size);
 
+/// A key id as key files write it (ours and chrony's): a decimal in 1..4294967295 with no
+/// sign, blanks or leading '+'; nullopt otherwise.
+std::optional<std::uint32_t> parse_key_id(std::string_view text);
+
 /// 64 random bits for nonces and cookies, from OpenSSL's RAND_bytes, falling back to the
 /// kernel's getrandom(2). Throws std::runtime_error only if both fail.
 std::uint64_t random_u64();

@@ -50,6 +50,14 @@ struct EndpointHash {
   std::size_t operator()(const Endpoint& e) const;
 };
 
+/// Whether a datagram from `e` can be answered by unicast: a nonzero port and an address
+/// that is not unspecified, limited broadcast, multicast or reserved, i.e. false for IPv4
+/// 0.0.0.0/8, 255.255.255.255, 224.0.0.0/4 (multicast) and 240.0.0.0/4 (reserved, RFC
+/// 1112 sec. 4), for IPv6 :: and ff00::/8 (RFC 4291 sec. 2.7), for the IPv4-mapped forms
+/// (::ffff:a.b.c.d) of the IPv4 ones, and for the empty endpoint. A directed (subnet)
+/// broadcast address cannot be recognised without the interface's netmask and passes.
+bool is_unicast_source(const Endpoint& e);
+
 /// Parses "HOST:PORT", "[V6]:PORT", ":PORT" / "*:PORT" (any IPv4) or "[::]:PORT" (see the
 /// file comment). HOST may be a name, resolved with getaddrinfo (only the port must be
 /// numeric); a HOST of digits and dots must be a complete dotted quad. Returns nullopt on

@@ -69,13 +69,21 @@ std::string_view to_string(NtpError error);
 struct ParsedNtp {
   NtpError error = NtpError::kNone;
   NtpPacket packet;  ///< meaningful only when ok()
+  /// Where the MAC (key id + digest) starts and its size; mac_size 0 = no MAC (then
+  /// mac_offset is the packet size). The MAC covers data[0, mac_offset). Only when ok().
+  std::size_t mac_offset = 0;
+  std::size_t mac_size = 0;
   bool ok() const { return error == NtpError::kNone; }
+  bool has_mac() const { return mac_size != 0; }
 };
 
 /// Parses the header and checks (but does not interpret) the trailer: either nothing, a
 /// legacy MAC (key id + digest: 20 or 24 bytes), or, in NTPv4 only, RFC 7822 extension
 /// fields (each a multiple of 4 bytes, at least 16, and while more than 24 bytes remain)
-/// followed by nothing or such a MAC. `data` may be null only when size is 0.
+/// followed by nothing or such a MAC. In NTPv1..3, which have no extension fields, the
+/// whole trailer is a MAC of 20..68 bytes (a multiple of 4): chrony sends untruncated
+/// SHA-2 digests in NTPv3 (include/chronoscan/net/ntp_auth.hpp). `data` may be null only
+/// when size is 0.
 ParsedNtp parse_ntp(const std::uint8_t* data, std::size_t size);
 
 /// Writes the 48-byte header into out[0, capacity) and returns 48. Throws

@@ -6,13 +6,18 @@
 //   "status\n"             -> {"status": "synchronised", "valid": true, "skew": ...,
 //                              "offset_s": ..., "error_bound_s": ..., "exchanges": ...,
 //                              "upsets": ..., "local_now_ns": ..., "server_now_ns": ...,
-//                              "updated_local_ns": ...}
+//                              "error_bound_now_s": ..., "updated_local_ns": ...,
+//                              "generation": ...}
 //   "to_server <local_ns>\n" -> {"local_ns": ..., "server_ns": ..., "error_bound_s": ...,
 //                                "status": "...", "valid": true}
 //   "to_local <server_ns>\n" -> the same fields
 //   anything else          -> {"error": "..."}
 //
-// offset_s and error_bound_s of "status" are tau and the bound at the latest update.
+// offset_s and error_bound_s of "status" are tau and the bound at the latest update;
+// error_bound_now_s is the bound at server_now_ns (what TimeClient::now_server reports).
+// "status" is what TimeClient reports for the same snapshot at the same instant:
+// effective_status() (shared_mapping.hpp), so "holdover" once no exchange has been used
+// for the snapshot's holdover_after_ns.
 // Numbers are integers or shortest round-trip decimals; a value that does not exist
 // (no mapping yet, an unbounded error) is null. A trailing "\r" is accepted, and so is a
 // last line without "\n" if the client shuts down its sending side.
@@ -74,9 +79,12 @@ std::optional<std::string> query_socket(const std::string& path, std::string_vie
                                         int timeout_ms, std::string* error);
 
 /// The JSON replies, exposed for tests and for the daemon's other outputs.
+/// `local_now` is the daemon's local clock now (for the status, see effective_status).
 std::string query_status_json(const MappingSnapshot& snapshot, sync::ClientTime local_now);
-std::string query_to_server_json(const MappingSnapshot& snapshot, sync::ClientTime local);
-std::string query_to_local_json(const MappingSnapshot& snapshot, sync::ServerTime server);
+std::string query_to_server_json(const MappingSnapshot& snapshot, sync::ClientTime local,
+                                 sync::ClientTime local_now);
+std::string query_to_local_json(const MappingSnapshot& snapshot, sync::ServerTime server,
+                                sync::ClientTime local_now);
 /// The reply to one request line (without its "\n"); never throws on bad input.
 std::string query_reply(std::string_view request, const MappingSnapshot& snapshot,
                         sync::ClientTime local_now);

@@ -1,9 +1,11 @@
 // The application library: converts between the local clock and the server's clock with
-// the mapping the sync daemon publishes in shared memory. No network traffic, no system
-// call on the fast path (clock_gettime is a vDSO call).
+// the mapping the sync daemon publishes in a shared file (shared_mapping.hpp: where it
+// lives and whom a reader trusts). No network traffic, no system call on the fast path
+// (clock_gettime is a vDSO call).
 //
 //   std::string error;
-//   auto client = chronoscan::net::TimeClient::open("/chronoscan-sync", &error);
+//   auto client = chronoscan::net::TimeClient::open(chronoscan::net::kDefaultMappingName,
+//                                                   &error);
 //   if (!client) { /* report error */ }
 //   auto t = client->now_server();
 //   if (t.valid) use(t.time, t.error_bound_ns);
@@ -32,25 +34,38 @@ struct Stamped {
   bool valid = false;
 };
 
-/// The daemon's default shared-memory name.
-inline constexpr const char* kDefaultMappingName = "/chronoscan-sync";
+/// Where the daemon publishes its mapping by default: a file in a directory owned by the
+/// daemon's user (systemd: RuntimeDirectory=chronoscan).
+inline constexpr const char* kDefaultMappingPath = "/run/chronoscan/sync.mapping";
+/// The former name of kDefaultMappingPath (it was a POSIX shared-memory name until layout 2).
+inline constexpr const char* kDefaultMappingName = kDefaultMappingPath;
 
 /// All methods are const and safe to call from any number of threads at once, and take no
 /// lock while the daemon is up. Copies share one attachment. If the daemon exits (it
 /// marks the mapping closed), calls report valid = false, and the client re-attaches by
 /// name to a restarted daemon (trying at most every 100 ms; the old mapping, one page,
-/// stays mapped until the last copy of the client is destroyed). A daemon that crashed
-/// leaves its last snapshot in place: check snapshot()->updated_local_ns for staleness.
+/// stays mapped until the last copy of the client is destroyed). Every (re)attach checks
+/// the object's owner and mode (MappingReader::open). A daemon that crashed or hung leaves
+/// its last snapshot in place: its heartbeat stops, and after kWriterTimeoutNs the status
+/// reported is kHoldover (effective_status), with the bound growing by ErrorBound::wander.
 class TimeClient {
  public:
-  /// Attaches to the daemon's published mapping (default name "/chronoscan-sync", the
-  /// daemon's default). On failure returns nullopt and, if `error` is not null, a message
-  /// naming the object. Never throws for a missing or malformed object.
-  static std::optional<TimeClient> open(const std::string& name_or_path = kDefaultMappingName,
+  /// Attaches to the daemon's published mapping (default kDefaultMappingPath, the
+  /// daemon's default). On failure (missing, not trusted, malformed) returns nullopt and,
+  /// if `error` is not null, a message naming the object and the reason. Never throws for
+  /// a missing, untrusted or malformed object.
+  static std::optional<TimeClient> open(const std::string& path = kDefaultMappingPath,
                                         std::string* error = nullptr);
+  /// The same, trusting also `options.trusted_uids` (e.g. the daemon's user), on every
+  /// re-attach too.
+  static std::optional<TimeClient> open(const std::string& path, std::string* error,
+                                        const MappingReaderOptions& options);
 
   /// The server reading at the instant the local clock reads `local`; error_bound_ns is
-  /// the snapshot's ErrorBound::at(that server reading).
+  /// the snapshot's ErrorBound::at(that server reading). In all three conversions status
+  /// is effective_status(snapshot, local clock now, CLOCK_MONOTONIC_RAW now), read with
+  /// the published clock emulation: kHoldover once the daemon has used no exchange for
+  /// holdover_after_ns or its heartbeat is older than kWriterTimeoutNs.
   Stamped<sync::ServerTime> to_server_time(sync::ClientTime local) const;
   /// The local reading at the instant the server clock reads `server`; error_bound_ns is
   /// ErrorBound::at(server).

@@ -3,9 +3,10 @@
 // Errors: failures of the operating system are thrown as std::runtime_error naming the
 // operation, the address and strerror ("bind 127.0.0.1:123: Address already in use").
 // The conditions a network program has to expect in normal operation are not errors:
-// receive() returns nullopt when nothing is waiting, send_to() returns false when the
-// datagram could not be queued (full buffer, ICMP port unreachable) so the caller can
-// count it.
+// receive() returns nullopt when nothing is waiting, send_to() returns false (with the
+// errno) when one datagram could not be sent — no room in the buffer, or a destination
+// the kernel or a firewall refuses (port 0, broadcast, unreachable, ...) — so the caller
+// can count it. A server must never be stopped by what one datagram's sender chose.
 #pragma once
 
 #include <cstddef>
@@ -82,11 +83,22 @@ class UdpSocket {
   /// reported with truncated = true. Interruptions (EINTR) are retried, and an asynchronous
   /// ICMP error queued on the socket (ECONNREFUSED and friends) is consumed and skipped.
   std::optional<Datagram> receive(std::uint8_t* buf, std::size_t capacity);
+  /// Receives up to `max` (at most kMaxBatch) waiting datagrams with one recvmmsg call,
+  /// without blocking: datagram i is stored at bufs + i * capacity and described by
+  /// out[i], with the rules of receive(). Returns how many (0: nothing waiting).
+  static constexpr std::size_t kMaxBatch = 64;
+  std::size_t receive_many(std::uint8_t* bufs, std::size_t capacity, Datagram* out,
+                           std::size_t max);
 
-  /// Sends one datagram to `to`. Returns false if it was not sent because of EAGAIN /
-  /// EWOULDBLOCK, ENOBUFS or ECONNREFUSED (for the caller to count); throws
-  /// std::runtime_error for any other error, std::invalid_argument for an empty `to`.
-  bool send_to(const std::uint8_t* data, std::size_t size, const Endpoint& to);
+  /// Sends one datagram to `to`. Returns false, storing the errno in `*error` when
+  /// `error` is non-null, if this one datagram was not sent for a reason that belongs to
+  /// it (see is_per_datagram_send_error(): no buffer room, or a destination refused —
+  /// EINVAL for port 0, EACCES for broadcast, EPERM from a firewall, unreachable, too
+  /// big); EINTR is retried. Throws std::runtime_error only for errors of the socket
+  /// itself (EBADF, ENOTSOCK, EFAULT, ...) and for a caller's mistake such as an IPv6 `to`
+  /// on an IPv4 socket (EAFNOSUPPORT); std::invalid_argument for an empty `to`.
+  bool send_to(const std::uint8_t* data, std::size_t size, const Endpoint& to,
+               int* error = nullptr);
 
   /// Asks for a receive buffer of `bytes` (SO_RCVBUF). Best effort: the kernel caps it
   /// at net.core.rmem_max and failures are ignored.
@@ -99,6 +111,12 @@ class UdpSocket {
   int fd_ = -1;
   int family_ = 0;
 };
+
+/// Whether a sendto(2) errno concerns only the one datagram (its size or destination, or
+/// momentary lack of buffer space) rather than the socket: EAGAIN/EWOULDBLOCK, ENOBUFS,
+/// ENOMEM, ECONNREFUSED, EINVAL, EACCES, EPERM, ENETUNREACH, EHOSTUNREACH, EHOSTDOWN,
+/// ENETDOWN, EADDRNOTAVAIL, EMSGSIZE.
+bool is_per_datagram_send_error(int err);
 
 /// Waits until at least one of `fds` is readable (or has a pending error) or `timeout_ns`
 /// nanoseconds pass (< 0: no timeout; 0: just look). Returns the indices (into `fds`) of

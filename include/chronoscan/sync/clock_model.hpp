@@ -37,8 +37,13 @@ struct ClockModel {
 
 /// A confidence bound on the offset error of an estimate (sec. 7.5.2, Eq. 7.62):
 ///   |tau_hat(s) - tau(s)| <= offset_ns + slope * max(|s - from|, |s - to|)
+///                            + wander * max(0, s - to)
 /// with probability `confidence`, where [from, to] is the data window behind the
-/// estimate. `available` is false until the estimator can say anything.
+/// estimate. The last term is not the thesis's: TICSync's bound assumes the skew stays
+/// constant, so beyond the data (holdover) it adds an allowance for the frequency to
+/// wander by up to `wander` (dimensionless, 1e-6 = 1 PPM) since the last exchange, as
+/// NTP's dispersion grows by PHI per second (RFC 5905 sec. 11.2). Estimators leave it 0;
+/// the client daemon sets it. `available` is false until the estimator can say anything.
 struct ErrorBound {
   bool available = false;
   double confidence = 0;  ///< e.g. 0.95
@@ -46,6 +51,7 @@ struct ErrorBound {
   double slope = 0;       ///< bound on |skew error|, dimensionless
   ServerTime from;        ///< first server reading in the window
   ServerTime to;          ///< last server reading in the window
+  double wander = 0;      ///< allowed frequency change beyond `to`, dimensionless
 
   /// The bound at server time s, in ns (infinity when not available).
   double at(ServerTime s) const;

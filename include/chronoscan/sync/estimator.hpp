@@ -40,6 +40,8 @@ enum class SyncStatus : unsigned char {
   kConverging,       ///< an estimate, but its error bound is not yet available or small
   kSynchronised,     ///< an estimate with an error bound below the estimator's target
   kUpsetRecovering,  ///< an upset was detected recently; the estimate is being rebuilt
+  kHoldover,  ///< no fresh exchange (server unreachable or daemon gone): the last estimate is
+              ///< extrapolated and its bound grows with the frequency-wander term
 };
 
 std::string_view to_string(SyncEvent e);
