@@ -69,5 +69,6 @@ build/bin/chronoscan-bench --benchmark_filter='BM_Update/(maxsep|ticsync\+)/1000
   --benchmark_min_time=0.05
 build/bin/chronoscan-bench-depth --benchmark_filter='BM_Dome_Multigrid/518/259'
 build/bin/chronoscan-bench-laser --benchmark_filter='BM_GeneratePoints|BM_TemporalCalibration' --benchmark_min_time=0.05
+build/bin/chronoscan-bench-net --benchmark_min_time=0.05
 
 step "all passed"

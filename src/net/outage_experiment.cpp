@@ -88,6 +88,59 @@ std::string_view to_string(OutagePhase p) {
   return "before";
 }
 
+namespace {
+
+// The application's samples and the daemon's exchanges, scored per phase: how often the
+// bound covered the true error, how often the status was holdover.
+void score_phases(const OutageExperimentOptions& o, std::int64_t start,
+                  const std::string& estimates, OutageExperimentResult& result) {
+  for (std::size_t i = 0; i < 3; ++i) result.phases[i].phase = static_cast<OutagePhase>(i);
+  std::array<std::size_t, 3> covered{}, holdover{}, ex_covered{};
+  for (const OutageSample& s : result.samples) {
+    const auto i = static_cast<std::size_t>(s.phase);
+    OutagePhaseResult& p = result.phases[i];
+    ++p.samples;
+    holdover[i] += s.status == sync::SyncStatus::kHoldover;
+    if (!s.valid) continue;
+    ++p.valid;
+    covered[i] += s.covered();
+    p.max_abs_error_ns = std::max(p.max_abs_error_ns, std::fabs(s.error_ns));
+    p.max_bound_ns = std::max(p.max_bound_ns, s.bound_ns);
+  }
+  // The daemon's exchanges: local_time,server_time,error_bound,offset,skew,event,true.
+  std::ifstream in(estimates);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    const auto f = sync::split_csv_line(line);
+    if (f.size() < 7 || f[1].empty() || f[2].empty()) continue;
+    const auto local = sync::parse_seconds_ns(f[0]);
+    const auto server = sync::parse_seconds_ns(f[1]);
+    const auto bound = sync::parse_seconds_ns(f[2]);
+    const auto truth = sync::parse_seconds_ns(f[6]);
+    if (!local || !server || !bound || !truth) continue;
+    // The phase by the local clock's reading since the start (its emulated skew moves
+    // that by at most a few ms here).
+    const double t_s = 1e-9 * (static_cast<double>(*local - start) - o.offset_ms * 1e6);
+    const auto i = static_cast<std::size_t>(phase_at(o, t_s));
+    ++result.phases[i].exchanges;
+    ex_covered[i] += std::llabs(*server - *truth) <= *bound;
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    OutagePhaseResult& p = result.phases[i];
+    if (p.valid > 0)
+      p.covered_fraction = static_cast<double>(covered[i]) / static_cast<double>(p.valid);
+    if (p.samples > 0) {
+      p.holdover_fraction = static_cast<double>(holdover[i]) / static_cast<double>(p.samples);
+    }
+    if (p.exchanges > 0) {
+      p.exchanges_covered_fraction =
+          static_cast<double>(ex_covered[i]) / static_cast<double>(p.exchanges);
+    }
+  }
+}
+}  // namespace
+
 OutageExperimentResult run_outage_experiment(const OutageExperimentOptions& o) {
   if (auto m = o.validate(); !m.empty())
     throw std::invalid_argument("OutageExperimentOptions: " + m);
@@ -172,55 +225,11 @@ OutageExperimentResult run_outage_experiment(const OutageExperimentOptions& o) {
     result.client = client.stats();
   }
 
-  // Per phase.
-  for (std::size_t i = 0; i < 3; ++i) result.phases[i].phase = static_cast<OutagePhase>(i);
-  std::array<std::size_t, 3> covered{}, holdover{}, ex_covered{};
-  for (const OutageSample& s : result.samples) {
-    const auto i = static_cast<std::size_t>(s.phase);
-    OutagePhaseResult& p = result.phases[i];
-    ++p.samples;
-    holdover[i] += s.status == sync::SyncStatus::kHoldover;
-    if (!s.valid) continue;
-    ++p.valid;
-    covered[i] += s.covered();
-    p.max_abs_error_ns = std::max(p.max_abs_error_ns, std::fabs(s.error_ns));
-    p.max_bound_ns = std::max(p.max_bound_ns, s.bound_ns);
-  }
-  // The daemon's exchanges: local_time,server_time,error_bound,offset,skew,event,true.
-  std::ifstream in(estimates);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    const auto f = sync::split_csv_line(line);
-    if (f.size() < 7 || f[1].empty() || f[2].empty()) continue;
-    const auto local = sync::parse_seconds_ns(f[0]);
-    const auto server = sync::parse_seconds_ns(f[1]);
-    const auto bound = sync::parse_seconds_ns(f[2]);
-    const auto truth = sync::parse_seconds_ns(f[6]);
-    if (!local || !server || !bound || !truth) continue;
-    // The phase by the local clock's reading since the start (its emulated skew moves
-    // that by at most a few ms here).
-    const double t_s = 1e-9 * (static_cast<double>(*local - start) - o.offset_ms * 1e6);
-    const auto i = static_cast<std::size_t>(phase_at(o, t_s));
-    ++result.phases[i].exchanges;
-    ex_covered[i] += std::llabs(*server - *truth) <= *bound;
-  }
+  score_phases(o, start, estimates, result);
   if (own_dir) {
     std::remove(mapping.c_str());
     std::remove(estimates.c_str());
     rmdir(dir.c_str());
-  }
-  for (std::size_t i = 0; i < 3; ++i) {
-    OutagePhaseResult& p = result.phases[i];
-    if (p.valid > 0)
-      p.covered_fraction = static_cast<double>(covered[i]) / static_cast<double>(p.valid);
-    if (p.samples > 0) {
-      p.holdover_fraction = static_cast<double>(holdover[i]) / static_cast<double>(p.samples);
-    }
-    if (p.exchanges > 0) {
-      p.exchanges_covered_fraction =
-          static_cast<double>(ex_covered[i]) / static_cast<double>(p.exchanges);
-    }
   }
   return result;
 }
