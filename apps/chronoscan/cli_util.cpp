@@ -1,6 +1,7 @@
 #include "cli_util.hpp"
 
 #include <fmt/core.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -10,6 +11,10 @@
 namespace chronoscan::cli {
 
 namespace {
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
+
 double parse_number(const std::string& s, const char* what) {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
@@ -19,6 +24,17 @@ double parse_number(const std::string& s, const char* what) {
   return v;
 }
 }  // namespace
+
+std::atomic<bool>& stop_requested() { return g_stop; }
+
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+}
 
 sync::WeibullParams parse_weibull_spec(const std::string& spec) {
   const std::string prefix = "weibull:";

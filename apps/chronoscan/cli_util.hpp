@@ -1,6 +1,7 @@
 // Small helpers shared by the chronoscan subcommands.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <stdexcept>
@@ -17,6 +18,12 @@ class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// Set by SIGINT/SIGTERM once install_stop_handlers() has run: foreground loops (the
+/// daemons, the measurements) poll it and end cleanly (systemd stops services with SIGTERM).
+std::atomic<bool>& stop_requested();
+/// Installs the SIGINT/SIGTERM handlers that set stop_requested(), and ignores SIGPIPE.
+void install_stop_handlers();
 
 /// "weibull:k=2.52,lambda=350e-6" (lambda in seconds; optional rho=<s> for location).
 sync::WeibullParams parse_weibull_spec(const std::string& spec);

@@ -3,7 +3,6 @@
 #include "flood_command.hpp"
 
 #include <fmt/core.h>
-#include <signal.h>
 
 #include <atomic>
 #include <memory>
@@ -18,10 +17,6 @@ namespace chronoscan::cli {
 namespace cn = chronoscan::net;
 
 namespace {
-
-std::atomic<bool> g_flood_stop{false};
-
-extern "C" void on_flood_signal(int) { g_flood_stop.store(true); }
 
 struct FloodArgs {
   double duration = 10;
@@ -49,12 +44,8 @@ void run_flood(const FloodArgs& a) {
   if (!limit) throw Error("--" + error);
   o.server.rate_limit = *limit;
   if (auto m = o.validate(); !m.empty()) throw Error(m);
-  struct sigaction sa {};
-  sa.sa_handler = on_flood_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  const auto r = cn::run_flood_experiment(o, &g_flood_stop);
+  install_stop_handlers();
+  const auto r = cn::run_flood_experiment(o, &stop_requested());
   fmt::print(
       "flood from {} for {} s: {} sent ({:.0f} req/s achieved of {:.0f} asked), {} send "
       "failures; rate limit {}\n"

@@ -36,19 +36,7 @@ using nlohmann::json;
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-
-extern "C" void on_signal(int) { g_stop.store(true); }
-
-// SIGINT/SIGTERM end the foreground loop cleanly (systemd stops services with SIGTERM).
-void install_stop_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  signal(SIGPIPE, SIG_IGN);
-}
+std::atomic<bool>& g_stop = stop_requested();  // SIGINT/SIGTERM (cli_util.hpp)
 
 void log_line(const std::string& s) {
   std::fprintf(stderr, "chronoscan: %s\n", s.c_str());

@@ -149,9 +149,7 @@ struct TimeServer::Impl {
       return false;
     }
     if (!opt.rate_limit.enabled) return true;
-    const RateLimitStats before = limiter->stats();
     const RateDecision r = limiter->check(d.from, read_clock_ns(CLOCK_MONOTONIC));
-    stats.rate_limit_evicted += limiter->stats().evicted - before.evicted;
     if (r == RateDecision::kLimited) {
       ++stats.dropped_rate_limited;
       return false;
@@ -402,6 +400,7 @@ void TimeServer::run(const std::atomic<bool>& stop) {
 ServerStats TimeServer::stats() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   ServerStats s = impl_->stats;
+  s.rate_limit_evicted = impl_->limiter->stats().evicted;
   s.turnaround_p50_ns = impl_->percentile(0.50);
   s.turnaround_p99_ns = impl_->percentile(0.99);
   s.turnaround_max_ns = impl_->turnaround_max;

@@ -17,26 +17,14 @@
 #include <vector>
 
 #include "chronoscan/net/auth.hpp"
+#include "support/bytes.hpp"
 
 namespace net = chronoscan::net;
 
 namespace {
 
-std::vector<std::uint8_t> bytes_of(const std::string& s) { return {s.begin(), s.end()}; }
-
-std::string to_hex(const std::uint8_t* p, std::size_t n) {
-  static const char* digits = "0123456789abcdef";
-  std::string s;
-  for (std::size_t i = 0; i < n; ++i) {
-    s.push_back(digits[p[i] >> 4]);
-    s.push_back(digits[p[i] & 15]);
-  }
-  return s;
-}
-template <class C>
-std::string to_hex(const C& c) {
-  return to_hex(c.data(), c.size());
-}
+using chronoscan::testing::bytes_of;
+using chronoscan::testing::to_hex;
 
 // ---- RFC 4231 test vectors (HMAC-SHA-256) ------------------------------------------
 

@@ -19,6 +19,7 @@
 #include "chronoscan/net/ntp_packet.hpp"
 #include "chronoscan/net/time_server.hpp"
 #include "chronoscan/net/udp_socket.hpp"
+#include "support/bytes.hpp"
 
 namespace net = chronoscan::net;
 using net::NtpAuthResult;
@@ -26,26 +27,9 @@ using net::NtpKeyType;
 
 namespace {
 
-std::vector<std::uint8_t> from_hex(const std::string& hex) {
-  std::vector<std::uint8_t> out;
-  for (std::size_t i = 0; i + 1 < hex.size(); i += 2) {
-    out.push_back(static_cast<std::uint8_t>(std::stoi(hex.substr(i, 2), nullptr, 16)));
-  }
-  return out;
-}
-
-std::string to_hex(const std::uint8_t* p, std::size_t n) {
-  static const char* digits = "0123456789abcdef";
-  std::string s;
-  for (std::size_t i = 0; i < n; ++i) {
-    s.push_back(digits[p[i] >> 4]);
-    s.push_back(digits[p[i] & 15]);
-  }
-  return s;
-}
-std::string to_hex(const std::vector<std::uint8_t>& v) { return to_hex(v.data(), v.size()); }
-
-std::vector<std::uint8_t> bytes_of(const std::string& s) { return {s.begin(), s.end()}; }
+using chronoscan::testing::bytes_of;
+using chronoscan::testing::from_hex;
+using chronoscan::testing::to_hex;
 
 // ---- AES-CMAC ----------------------------------------------------------------------
 
