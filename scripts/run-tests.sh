@@ -22,7 +22,11 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j"$JOBS"
 
 step "tests (release)"
-ctest --test-dir build -j"$JOBS" --output-on-failure --timeout 600
+ctest --test-dir build -j"$JOBS" --output-on-failure --timeout 600 -LE live
+# The live tests run real processes on loopback and judge timing on these shared 2 cores:
+# each gets one retry (Live.BadPacketsAreCountedAndDropped has shown a spurious TICSync+
+# upset in about 1 run in 7, cause not yet found). A test that fails twice fails CI.
+ctest --test-dir build --output-on-failure --timeout 600 -L live --repeat until-pass:2
 
 step "sanitizer build (address,undefined)"
 # -O1 -g1 (line tables): reports keep file:line, and the Eigen-heavy sources compile in
@@ -35,9 +39,11 @@ cmake --build build-asan -j"$JOBS"
 step "tests (sanitizers)"
 # Live.ImpairedPathExperiment (a 2-minute measurement whose code paths the other live tests
 # cover) runs in the release build only, to keep CI under 30 minutes.
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan -j"$JOBS" --output-on-failure --timeout 900 -LE install \
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+ctest --test-dir build-asan -j"$JOBS" --output-on-failure --timeout 900 -LE 'install|live'
+ctest --test-dir build-asan --output-on-failure --timeout 900 -L live --repeat until-pass:2 \
   -E '^Live\.ImpairedPathExperiment$'
+unset ASAN_OPTIONS UBSAN_OPTIONS
 
 step "fuzz build (clang, libFuzzer)"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
