@@ -34,6 +34,16 @@ if(CHRONOSCAN_BUILD_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
+# What `chronoscan demo` runs: the CLI and, when OpenCV's contrib modules were found, the
+# OpenCV peers of stage 4 (scripts/quickstart.sh demo builds this target).
+if(TARGET chronoscan)
+  add_custom_target(chronoscan-demo-programs)
+  add_dependencies(chronoscan-demo-programs chronoscan)
+  if(TARGET chronoscan-depth-peers)
+    add_dependencies(chronoscan-demo-programs chronoscan-depth-peers)
+  endif()
+endif()
+
 # ---- install and package export -------------------------------------------------
 install(DIRECTORY include/chronoscan DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT chronoscanTargets NAMESPACE chronoscan::

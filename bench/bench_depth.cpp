@@ -9,7 +9,7 @@
 //   build/bin/chronoscan-bench-depth --benchmark_filter='Dome/518'
 //   build/bin/chronoscan-bench-depth --benchmark_filter='Multigrid|MgCg'
 //   CHRONOSCAN_BENCH_DEFLATION="4 8 0.5" ...   # mg_deflation, _tile, _threshold (0 = off)
-//   CHRONOSCAN_BENCH_THREADS=1 ...             # MrfOptions::threads
+//   CHRONOSCAN_BENCH_THREADS=1 ...             # common::set_default_threads
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -18,6 +18,7 @@
 #include <map>
 #include <utility>
 
+#include "chronoscan/common/parallel.hpp"
 #include "chronoscan/depth/mrf.hpp"
 #include "chronoscan/depth/synthetic.hpp"
 
@@ -48,9 +49,10 @@ cd::MrfOptions options(cd::MrfSolver solver) {
     if (end && *end) o.mg_deflation_tile = static_cast<int>(std::strtol(end, &end, 10));
     if (end && *end) o.mg_deflation_threshold = std::strtod(end, &end);
   }
-  // CHRONOSCAN_BENCH_THREADS=n sets MrfOptions::threads (0 = all cores).
+  // CHRONOSCAN_BENCH_THREADS=n sets the thread pool's default (0 = all cores), which
+  // solve_mrf() uses when it is not given a thread count.
   if (const char* t = std::getenv("CHRONOSCAN_BENCH_THREADS"))
-    o.threads = static_cast<unsigned>(std::strtoul(t, nullptr, 10));
+    chronoscan::common::set_default_threads(static_cast<unsigned>(std::strtoul(t, nullptr, 10)));
   return o;
 }
 

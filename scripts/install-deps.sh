@@ -14,6 +14,7 @@ PACKAGES=(
   libopencv-contrib-dev                          # dense range: the OpenCV ximgproc peers
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev  # dense range: Delaunay, natural neighbours
   clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
+  python3                                        # the code-shape and documentation checks
 )
 
 missing=()

@@ -12,7 +12,7 @@ case "${1:-}" in
     bash scripts/install-deps.sh
     bash data/fetch.sh                   # real scanned geometry, from Debian's archive
     cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
-    cmake --build build -j"$JOBS" --target chronoscan
+    cmake --build build -j"$JOBS" --target chronoscan-demo-programs  # + the OpenCV peers
     build/bin/chronoscan demo
     ;;
   test)

@@ -14,6 +14,9 @@ step "format check (clang-format)"
 mapfile -t files < <(git ls-files '*.cpp' '*.hpp' 2>/dev/null || find include src apps tests bench fuzz -name '*.[ch]pp')
 clang-format --dry-run --Werror "${files[@]}"
 
+step "code shape (functions <= 150 lines, apps/ <= 3000 lines: docs/architecture.md)"
+python3 scripts/check-code-shape.py
+
 step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl)"
 bash data/fetch.sh
 
@@ -27,6 +30,9 @@ ctest --test-dir build -j"$JOBS" --output-on-failure --timeout 600 -LE live
 # each gets one retry (Live.BadPacketsAreCountedAndDropped has shown a spurious TICSync+
 # upset in about 1 run in 7, cause not yet found). A test that fails twice fails CI.
 ctest --test-dir build --output-on-failure --timeout 600 -L live --repeat until-pass:2
+
+step "documentation commands (scripts/check-docs.py: README.md and docs/*.md, quick blocks)"
+python3 scripts/check-docs.py --build build
 
 step "sanitizer build (address,undefined)"
 # -O1 -g1 (line tables): reports keep file:line, and the Eigen-heavy sources compile in

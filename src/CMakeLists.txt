@@ -2,28 +2,38 @@
 file(GLOB CHRONOSCAN_SYNC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sync/*.cpp)
 chronoscan_library(sync SOURCES ${CHRONOSCAN_SYNC_SOURCES})
 
-# Shared utilities (atomic file output, ...): standard library and POSIX only.
+# Shared utilities (atomic file output, the thread pool, text and number parsing, parameter
+# files, child processes, the log/progress sink): standard library and POSIX only, with
+# nlohmann_json (header-only) privately for parameter files.
+find_package(Threads REQUIRED)
+find_package(nlohmann_json REQUIRED)
 file(GLOB CHRONOSCAN_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp)
-chronoscan_library(common SOURCES ${CHRONOSCAN_COMMON_SOURCES})
+chronoscan_library(common SOURCES ${CHRONOSCAN_COMMON_SOURCES}
+                   PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json)
 
 # The network time service: sockets, packets, server, client daemon, application library.
 find_package(OpenSSL REQUIRED)
 find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)
 file(GLOB CHRONOSCAN_NET_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/net/*.cpp)
 if(CHRONOSCAN_NET_SOURCES)
   chronoscan_library(net SOURCES ${CHRONOSCAN_NET_SOURCES}
                      DEPS chronoscan::sync chronoscan::common
-                     PRIVATE_DEPS OpenSSL::Crypto Threads::Threads)
+                     PRIVATE_DEPS OpenSSL::Crypto Threads::Threads fmt::fmt
+                                  nlohmann_json::nlohmann_json)
 endif()
 
 # Point clouds and surface reconstruction (thesis ch. 2): Eigen in the public headers,
-# nanoflann's kd-tree inside.
+# nanoflann's kd-tree inside; fmt and nlohmann_json (header-only) privately for the
+# evaluation's table and JSON text.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
+find_package(fmt REQUIRED)
 file(GLOB CHRONOSCAN_CLOUD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cloud/*.cpp)
 chronoscan_library(cloud SOURCES ${CHRONOSCAN_CLOUD_SOURCES}
                    DEPS Eigen3::Eigen chronoscan::common
-                   PRIVATE_DEPS nanoflann::nanoflann Threads::Threads)
+                   PRIVATE_DEPS nanoflann::nanoflann Threads::Threads fmt::fmt
+                                nlohmann_json::nlohmann_json)
 
 # Dense range from sparse laser and an image (thesis ch. 5): Eigen's sparse Cholesky, or
 # SuiteSparse CHOLMOD when found (Debian: libsuitesparse-dev); the cloud module's kd-tree;
@@ -38,7 +48,8 @@ find_package(JPEG REQUIRED)
 find_package(CGAL REQUIRED)
 chronoscan_library(depth SOURCES ${CHRONOSCAN_DEPTH_SOURCES}
                    DEPS Eigen3::Eigen chronoscan::cloud chronoscan::common
-                   PRIVATE_DEPS Threads::Threads PNG::PNG ZLIB::ZLIB JPEG::JPEG CGAL::CGAL)
+                   PRIVATE_DEPS Threads::Threads PNG::PNG ZLIB::ZLIB JPEG::JPEG CGAL::CGAL
+                                fmt::fmt nlohmann_json::nlohmann_json)
 if(CHRONOSCAN_CHOLMOD_LIBRARY AND CHRONOSCAN_CHOLMOD_INCLUDE)
   target_compile_definitions(chronoscan_depth PRIVATE CHRONOSCAN_HAVE_CHOLMOD=1)
   target_include_directories(chronoscan_depth PRIVATE ${CHRONOSCAN_CHOLMOD_INCLUDE})
@@ -50,9 +61,30 @@ endif()
 
 # The nodding laser (thesis ch. 3): raw log, simulator, calibrations, point generation.
 # Eigen and the cloud module's PointCloud in the headers; nlohmann_json (header-only) for the
-# calibration file, privately.
+# calibration file and the reports, fmt for their text, privately.
 find_package(nlohmann_json REQUIRED)
+find_package(fmt REQUIRED)
 file(GLOB CHRONOSCAN_LASER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/laser/*.cpp)
 chronoscan_library(laser SOURCES ${CHRONOSCAN_LASER_SOURCES}
                    DEPS Eigen3::Eigen chronoscan::cloud chronoscan::common
-                   PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json)
+                   PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json fmt::fmt)
+
+# Pictures for reports, the demo and the CLI: SVG line/scatter plots, a software mesh and
+# point renderer (PNG via libpng). The cloud module's mesh and point types in the headers.
+find_package(PNG REQUIRED)
+file(GLOB CHRONOSCAN_PLOT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plot/*.cpp)
+chronoscan_library(plot SOURCES ${CHRONOSCAN_PLOT_SOURCES}
+                   DEPS chronoscan::cloud PRIVATE_DEPS PNG::PNG)
+
+# Experiments across modules, as libraries the CLI calls: the demo's stages (each returns its
+# figures and its report text; the CLI prints).
+find_package(fmt REQUIRED)
+file(GLOB CHRONOSCAN_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*.cpp)
+if(CHRONOSCAN_EXPERIMENTS_SOURCES)
+  chronoscan_library(experiments SOURCES ${CHRONOSCAN_EXPERIMENTS_SOURCES}
+                     DEPS chronoscan::sync chronoscan::net chronoscan::cloud chronoscan::depth
+                          chronoscan::laser chronoscan::plot chronoscan::common
+                          nlohmann_json::nlohmann_json
+                     PRIVATE_DEPS fmt::fmt Threads::Threads)
+endif()

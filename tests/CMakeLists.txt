@@ -23,17 +23,20 @@ endif()
 chronoscan_module_tests(cloud)
 chronoscan_module_tests(depth JPEG::JPEG)  # the JPEG test encodes its inputs with libjpeg
 chronoscan_module_tests(laser)
-if(TARGET chronoscan-tests-common)
-  # The CLI's SVG plot writer has no library of its own; its tests live with common's.
-  target_sources(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps/chronoscan/svg_plot.cpp)
-  target_include_directories(chronoscan-tests-common PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+chronoscan_module_tests(plot)
+if(TARGET chronoscan_experiments)
+  chronoscan_module_tests(experiments)
 endif()
 
 # End-to-end tests of the CLI executable.
 if(TARGET chronoscan)
   find_package(nlohmann_json REQUIRED)
-  chronoscan_executable(chronoscan-tests-cli SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.cpp
-                        DEPS chronoscan::cloud GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  # test_cli_defaults.cpp compares `--help` defaults with the libraries' Options structs.
+  file(GLOB CHRONOSCAN_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+  chronoscan_executable(chronoscan-tests-cli SOURCES ${CHRONOSCAN_CLI_TESTS}
+                        DEPS chronoscan::cloud chronoscan::depth chronoscan::laser chronoscan::net
+                             chronoscan::sync GTest::gtest GTest::gtest_main
+                             nlohmann_json::nlohmann_json)
   target_compile_definitions(chronoscan-tests-cli PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
   add_dependencies(chronoscan-tests-cli chronoscan)
   if(TARGET chronoscan_net)

@@ -8,21 +8,14 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "chronoscan/common/text.hpp"
+
 namespace chronoscan::cli {
 
 namespace {
 std::atomic<bool> g_stop{false};
 
 extern "C" void on_stop_signal(int) { g_stop.store(true); }
-
-double parse_number(const std::string& s, const char* what) {
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v)) {
-    throw Error(fmt::format("{}: '{}' is not a number", what, s));
-  }
-  return v;
-}
 }  // namespace
 
 std::atomic<bool>& stop_requested() { return g_stop; }
@@ -44,18 +37,18 @@ sync::WeibullParams parse_weibull_spec(const std::string& spec) {
   sync::WeibullParams p;
   p.location = 0;
   bool have_k = false, have_l = false;
-  for (const auto& item : split_list(spec.substr(prefix.size()), "--delay")) {
+  for (const auto& item : common::split_list(spec.substr(prefix.size()), "--delay")) {
     const auto eq = item.find('=');
     if (eq == std::string::npos) throw Error(fmt::format("--delay: '{}' is not key=value", item));
     const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
     if (key == "k") {
-      p.shape = parse_number(value, "--delay k");
+      p.shape = common::to_double(value, "--delay k");
       have_k = true;
     } else if (key == "lambda") {
-      p.scale = parse_number(value, "--delay lambda");
+      p.scale = common::to_double(value, "--delay lambda");
       have_l = true;
     } else if (key == "rho") {
-      p.location = parse_number(value, "--delay rho");
+      p.location = common::to_double(value, "--delay rho");
     } else {
       throw Error(fmt::format("--delay: unknown parameter '{}' (k, lambda, rho)", key));
     }
@@ -63,27 +56,6 @@ sync::WeibullParams parse_weibull_spec(const std::string& spec) {
   if (!have_k || !have_l) throw Error("--delay: both k and lambda are required");
   if (auto m = p.validate(); !m.empty()) throw Error("--delay: " + m);
   return p;
-}
-
-std::vector<std::string> split_list(const std::string& text, const char* what) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = text.find(',', start);
-    std::string item =
-        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    if (item.empty()) throw Error(fmt::format("{}: empty item in '{}'", what, text));
-    out.push_back(item);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
-
-std::vector<double> parse_number_list(const std::string& text, const char* what) {
-  std::vector<double> out;
-  for (const auto& item : split_list(text, what)) out.push_back(parse_number(item, what));
-  return out;
 }
 
 Progress::Progress(std::string what, std::size_t total, bool force)
@@ -104,6 +76,37 @@ void Progress::update(std::size_t done) {
 void Progress::finish() {
   if (!enabled_) return;
   std::fprintf(stderr, "\r%s: %zu/%zu done\n", what_.c_str(), total_, total_);
+}
+
+StderrLog::StderrLog(bool force_progress)
+    : progress_enabled_(force_progress || ::isatty(STDERR_FILENO)) {}
+
+StderrLog::~StderrLog() { end_progress_line(); }
+
+void StderrLog::end_progress_line() {
+  if (progress_open_) std::fputc('\n', stderr);
+  progress_open_ = false;
+}
+
+void StderrLog::note(std::string_view line) {
+  end_progress_line();
+  cli::note(line);
+}
+
+void StderrLog::progress(std::string_view what, std::size_t done, std::size_t total) {
+  if (!progress_enabled_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (done < total && now - last_ < std::chrono::seconds(1)) return;
+  last_ = now;
+  std::fprintf(stderr, "\r%.*s: %zu/%zu%s", static_cast<int>(what.size()), what.data(), done, total,
+               done >= total ? " done" : "");
+  progress_open_ = true;
+  if (done >= total) end_progress_line();
+  std::fflush(stderr);
+}
+
+void note(std::string_view line) {
+  std::fprintf(stderr, "chronoscan: %.*s\n", static_cast<int>(line.size()), line.data());
 }
 
 std::string format_seconds_or_empty(double seconds) {

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "chronoscan/common/log.hpp"
+#include "chronoscan/common/text.hpp"
 #include "chronoscan/sync/weibull.hpp"
 
 namespace chronoscan::cli {
@@ -28,11 +30,9 @@ void install_stop_handlers();
 /// "weibull:k=2.52,lambda=350e-6" (lambda in seconds; optional rho=<s> for location).
 sync::WeibullParams parse_weibull_spec(const std::string& spec);
 
-/// "a,b,c" -> {"a", "b", "c"} (empty items are an error).
-std::vector<std::string> split_list(const std::string& text, const char* what);
-
-/// "4,8,16" -> {4, 8, 16}.
-std::vector<double> parse_number_list(const std::string& text, const char* what);
+/// Comma lists and numbers: common/text.hpp (they throw std::invalid_argument naming `what`).
+using common::parse_number_list;
+using common::split_list;
 
 /// Progress lines on stderr for long work: at most one per second, and only when stderr
 /// is a terminal unless forced.
@@ -48,6 +48,25 @@ class Progress {
   bool enabled_;
   std::chrono::steady_clock::time_point last_;
 };
+
+/// The CLI's common::LogSink: notes as "chronoscan: <line>" on stderr; progress as one
+/// rewritten line at most once a second, only when stderr is a terminal unless forced.
+class StderrLog : public common::LogSink {
+ public:
+  explicit StderrLog(bool force_progress = false);
+  ~StderrLog() override;
+  void note(std::string_view line) override;
+  void progress(std::string_view what, std::size_t done, std::size_t total) override;
+
+ private:
+  void end_progress_line();
+  bool progress_enabled_;
+  bool progress_open_ = false;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+/// "chronoscan: <line>" on stderr.
+void note(std::string_view line);
 
 /// Seconds as "1.234567890", or "" for a non-finite value.
 std::string format_seconds_or_empty(double seconds);

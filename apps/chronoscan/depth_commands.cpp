@@ -2,125 +2,57 @@
 
 #include <fmt/core.h>
 
-#include <algorithm>
 #include <cmath>
-#include <functional>
-#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "chronoscan/cloud/io.hpp"
 #include "chronoscan/common/atomic_file.hpp"
+#include "chronoscan/common/resource.hpp"
+#include "chronoscan/common/text.hpp"
 #include "chronoscan/depth/back_projection.hpp"
-#include "chronoscan/depth/densify.hpp"
 #include "chronoscan/depth/image_io.hpp"
+#include "chronoscan/depth/inputs.hpp"
 #include "chronoscan/depth/metrics.hpp"
-#include "chronoscan/depth/npy.hpp"
+#include "chronoscan/depth/middlebury.hpp"
+#include "chronoscan/depth/params.hpp"
 #include "chronoscan/depth/synthetic.hpp"
+#include "chronoscan/depth/tune.hpp"
+#include "cli_params.hpp"
 #include "cli_util.hpp"
-#include "depth_methods.hpp"
 
 namespace chronoscan::cli {
 
 namespace cd = chronoscan::depth;
+using common::ends_with_ci;
 using nlohmann::json;
 
 namespace {
 
-void note(const std::string& s) { std::fprintf(stderr, "chronoscan: %s\n", s.c_str()); }
-
-// Parameters of every method, as options shared by densify, eval and tune. A --params file
-// (written by depth tune) is applied first; flags given on the command line win over it.
+// Parameters of every method, flags generated from depth::param_table() and bound straight
+// into DensifyParams; a --params file (written by depth tune) fills in what no flag gave.
 struct MethodArgs {
   cd::DensifyParams p;
-  std::string solver = "auto", params_file;
-  double mrf1_sigma_c = -1;  // < 0: the same as --sigma-c (mrf2's)
-  // Each flag with how to copy its value from the parsed params into the final ones.
-  std::vector<
-      std::pair<CLI::Option*, std::function<void(const cd::DensifyParams&, cd::DensifyParams&)>>>
-      flags;
-  template <class F>
-  void flag(CLI::App* c, const char* name, double& field, F copy, const char* help) {
-    flags.emplace_back(c->add_option(name, field, help), copy);
-  }
+  std::string params_file, solver = cd::solver_name(p.mrf2.solver);
+  ParamFlags flags;
   void add(CLI::App* c) {
     c->add_option("--params", params_file,
                   "parameters tuned by 'depth tune' (JSON); flags below override it");
-#define CS_FLAG(name, member, help) \
-  flag(                             \
-      c, name, p.member,            \
-      [](const cd::DensifyParams& a, cd::DensifyParams& b) { b.member = a.member; }, help)
-    CS_FLAG("--lambda-data", mrf2.lambda_data, "mrf2: data weight l_dat (eq. 5.8)");
-    CS_FLAG("--lambda-1st", mrf2.lambda_1st, "mrf2: first-order weight (eq. 5.9)");
-    CS_FLAG("--lambda-2nd", mrf2.lambda_2nd, "mrf2: second-order weight (eq. 5.13)");
-    CS_FLAG("--sigma-c", mrf2.sigma_c,
-            "mrf2 (and mrf1 unless --mrf1-sigma-c): colour scale (eq. 5.10), 0-255 units");
-    CS_FLAG("--mrf1-lambda-data", mrf1.lambda_data, "mrf1: data weight");
-    CS_FLAG("--mrf1-lambda-1st", mrf1.lambda_1st, "mrf1: first-order weight");
-    CS_FLAG("--eta", mrf2.eta, "laser sensor model (eq. 5.44): down-weighting at edges, 0 = off");
-    CS_FLAG("--sigma-l", mrf2.sigma_l, "laser sensor model: radius, pixels");
-    CS_FLAG("--nrc-sigma-d", nrc.sigma_d, "nrc: distance scale, node spacings (eq. 5.2)");
-    CS_FLAG("--nrc-sigma-c", nrc.sigma_c, "nrc: colour scale, colour std devs (eq. 5.2)");
-    CS_FLAG("--lic-sigma-c", lic.sigma_c, "lic: colour scale, colour std devs (eq. 5.5)");
-    CS_FLAG("--plic-min-sigma-c", plic.min_sigma_c,
-            "plic: floor on eq. 5.7's sigma_c, 0-255 colour units");
-    CS_FLAG("--anchor", mrf2.anchor_weight,
-            "mrf: pull towards the nearest measurement, fraction of lambda_data");
-    CS_FLAG("--cg-tolerance", mrf2.cg_tolerance, "mrf: relative residual to stop CG at");
-#undef CS_FLAG
-    c->add_option("--mrf1-sigma-c", mrf1_sigma_c, "mrf1: colour scale (default: --sigma-c)");
+    flags.bind(c, p, cd::param_table());
     c->add_option("--solver", solver,
                   "mrf: auto, cholesky, cg (Jacobi), mg (stencil multigrid CG) or mg-cg (the "
-                  "older algebraic-product multigrid CG)");
-    c->add_option("--threads", p.threads, "threads (0 = all cores)");
+                  "older algebraic-product multigrid CG)")
+        ->capture_default_str();
+    c->add_option("--threads", p.threads, "threads (0 = all cores)")->capture_default_str();
   }
-  // Our methods' parameters and the peers' (cv-*), from the file (read once) and the flags.
-  struct Setup {
-    cd::DensifyParams params;
-    ParamTable peers;
-  };
-  Setup finish() const {
-    Setup out;
-    cd::DensifyParams& q = out.params;  // defaults
-    q.threads = p.threads;
-    bool mrf1_sigma_from_file = false;
-    if (!params_file.empty()) {
-      const ParamTable t = read_param_table(params_file);
-      apply_param_table(t, params_file, &q, &out.peers);
-      const auto it = t.find("mrf1");
-      mrf1_sigma_from_file = it != t.end() && it->second.count("sigma_c") > 0;
-    }
-    bool sigma_c_flag = false;
-    for (const auto& [opt, copy] : flags)
-      if (opt->count() > 0) {
-        copy(p, q);
-        if (opt->get_name() == "--sigma-c") sigma_c_flag = true;
-      }
-    if (mrf1_sigma_c >= 0)
-      q.mrf1.sigma_c = mrf1_sigma_c;
-    else if (sigma_c_flag || !mrf1_sigma_from_file)
-      q.mrf1.sigma_c = q.mrf2.sigma_c;
-    q.mrf1.eta = q.mrf2.eta;
-    q.mrf1.sigma_l = q.mrf2.sigma_l;
-    cd::MrfSolver s;
-    if (solver == "auto")
-      s = cd::MrfSolver::kAuto;
-    else if (solver == "cholesky")
-      s = cd::MrfSolver::kCholesky;
-    else if (solver == "cg")
-      s = cd::MrfSolver::kCg;
-    else if (solver == "mg-cg")
-      s = cd::MrfSolver::kMgCg;
-    else if (solver == "mg")
-      s = cd::MrfSolver::kMultigrid;
-    else
-      throw Error("--solver must be auto, cholesky, cg, mg-cg or mg, not '" + solver + "'");
-    q.mrf1.solver = q.mrf2.solver = s;
-    q.mrf1.cg_tolerance = q.mrf2.cg_tolerance;
-    q.mrf1.anchor_weight = q.mrf2.anchor_weight;
-    for (const auto* o : {&q.mrf1, &q.mrf2})
-      if (auto m = o->validate(); !m.empty()) throw Error(m);
-    return out;
+  // Applies the file by the one rule (depth::apply_params); returns the peers' (cv-*) table.
+  common::ParamTable finish() {
+    p.mrf2.solver = cd::parse_solver(solver);
+    common::ParamTable peers;
+    const auto table =
+        params_file.empty() ? common::ParamTable{} : common::read_param_file(params_file);
+    cd::apply_params(p, table, params_file, flags.is_given(), &peers);
+    return peers;
   }
 };
 
@@ -171,17 +103,7 @@ void run_synth(const SynthArgs& a) {
     throw Error("--scene must be three-planes or dome, not '" + a.scene + "'");
   const auto s = a.scene == "dome" ? cd::dome(a.o) : cd::three_planes(a.o);
   common::StagedDirectory dir(a.out);
-  cd::write_png(dir.path("image.png"), s.image);
-  cd::write_pfm(dir.path("truth.pfm"), s.truth);
-  std::string csv = "u,v,range\n";
-  for (std::size_t k = 0; k < s.nodes.size(); ++k)
-    csv += fmt::format("{},{},{:.9g}\n", s.nodes.pixel[k] % s.nodes.width,
-                       s.nodes.pixel[k] / s.nodes.width, s.nodes.range[k]);
-  common::write_file_atomically(dir.path("sparse.csv"), csv);
-  if (s.has_camera)
-    common::write_file_atomically(
-        dir.path("intrinsics.txt"),
-        fmt::format("{} {} {} {}\n", s.camera.fx, s.camera.fy, s.camera.cx, s.camera.cy));
+  cd::write_scene(s, dir);
   dir.commit();
   fmt::print("{}: {} {}x{}, {} measurements{}\n", a.out, a.scene, s.image.width, s.image.height,
              s.nodes.size(), s.has_camera ? ", pinhole camera" : ", affine");
@@ -195,31 +117,17 @@ struct DensifyArgs {
 };
 
 cd::MeasuredNodes load_sparse(const std::string& path, const cd::Image& image, double scale) {
-  if (ends_with_ci(path, ".csv") || ends_with_ci(path, ".txt")) {
-    cd::SnapSummary s;
-    auto nodes = cd::snap_to_pixels(cd::read_range_csv(path), image.width, image.height, &s);
-    if (s.outside + s.invalid > 0)
-      note(fmt::format("{}: {} measurements off the image and {} invalid were dropped", path,
-                       s.outside, s.invalid));
-    return nodes;
-  }
-  cd::Image r;
-  if (ends_with_ci(path, ".pfm"))
-    r = cd::read_pfm(path);
-  else if (ends_with_ci(path, ".png"))
-    r = cd::read_range_png(path, scale);
-  else
-    throw Error(path + ": sparse input must be .csv, .pfm or a 16-bit .png");
-  if (r.channels != 1) throw Error(path + ": a sparse range image must have one channel");
-  if (r.width != image.width || r.height != image.height)
-    throw Error(fmt::format("{} is {}x{} but the image is {}x{}", path, r.width, r.height,
-                            image.width, image.height));
-  return cd::measured_from_range_image(r);
+  cd::SnapSummary s;
+  auto nodes = cd::read_measurements(path, image, scale, &s);
+  if (s.outside + s.invalid > 0)
+    note(fmt::format("{}: {} measurements off the image and {} invalid were dropped", path,
+                     s.outside, s.invalid));
+  return nodes;
 }
 
-void run_densify(const DensifyArgs& a) {
-  if (!is_peer(a.method)) method_of(a.method);  // an unknown name fails before any work
-  const auto setup = a.m.finish();
+void run_densify(DensifyArgs& a) {
+  if (!cd::is_peer(a.method)) method_of(a.method);  // an unknown name fails before any work
+  auto peers = a.m.finish();
   const cd::Image image = cd::read_image(a.image);
   const auto nodes = load_sparse(a.sparse, image, a.sparse_scale);
   if (nodes.empty()) throw Error(a.sparse + ": no measurement falls on the image");
@@ -229,8 +137,8 @@ void run_densify(const DensifyArgs& a) {
   note(fmt::format("{}: {}x{}, {} measured pixels ({:.4f} per pixel); {}{}", a.image, image.width,
                    image.height, nodes.size(), static_cast<double>(nodes.size()) / image.pixels(),
                    a.method, camera ? " (projective)" : ""));
-  MethodRunner runner(setup.params, setup.peers,
-                      is_peer(a.method) ? find_peer_executable(a.peers) : std::string());
+  cd::MethodRunner runner(a.m.p, std::move(peers),
+                          cd::is_peer(a.method) ? cd::find_peer_executable(a.peers) : "");
   runner.set_inputs(image, nodes, camera ? &*camera : nullptr);
   const auto r = runner.run(a.method);
   if (r.solver && !r.solver->converged)
@@ -288,23 +196,12 @@ struct TruthInputs {
 TruthInputs load_truth_inputs(const TruthArgs& a) {
   TruthInputs in;
   in.image = cd::read_image(a.image);
-  in.truth = cd::read_image(a.truth);
-  if (in.truth.channels != 1) throw Error(a.truth + ": ground truth must have one channel");
-  if (in.truth.width != in.image.width || in.truth.height != in.image.height)
-    throw Error(fmt::format("{} is {}x{} but the image is {}x{}", a.truth, in.truth.width,
-                            in.truth.height, in.image.width, in.image.height));
   if (!a.intrinsics.empty()) in.camera = cd::read_intrinsics(a.intrinsics);
-  if (a.gt == "depth") {
-    if (!in.camera) throw Error("--gt depth needs --intrinsics to turn depth into range");
-    for (int y = 0; y < in.truth.height; ++y)
-      for (int x = 0; x < in.truth.width; ++x)
-        if (cd::known_range(in.truth.at(x, y)))
-          in.truth.at(x, y) =
-              static_cast<float>(in.camera->range_from_depth(x, y, in.truth.at(x, y)));
-  } else if (a.gt != "range") {
-    throw Error("--gt must be range or depth");
-  }
-  if (!a.no_peers) in.peer_exe = find_peer_executable(a.peers);
+  if (a.gt != "range" && a.gt != "depth") throw Error("--gt must be range or depth");
+  if (a.gt == "depth" && !in.camera)
+    throw Error("--gt depth needs --intrinsics to turn depth into range");
+  in.truth = cd::read_truth(a.truth, in.image, a.gt == "depth" ? &*in.camera : nullptr);
+  if (!a.no_peers) in.peer_exe = cd::find_peer_executable(a.peers);
   std::vector<std::string> thesis;
   for (auto x : cd::all_methods()) thesis.push_back(cd::method_name(x));
   if (a.methods == "all" || a.methods == "thesis" || a.methods == "peers") {
@@ -314,19 +211,19 @@ TruthInputs load_truth_inputs(const TruthArgs& a) {
         if (a.methods == "peers") throw Error("--methods peers: chronoscan-depth-peers not built");
         if (!a.no_peers) note("the OpenCV peers are not built (libopencv-contrib-dev): left out");
       } else {
-        for (const auto& n : peer_names()) in.methods.push_back(n);
+        for (const auto& n : cd::peer_names()) in.methods.push_back(n);
       }
     }
   } else {
     for (const auto& n : split_list(a.methods, "--methods")) {
-      if (!is_peer(n)) method_of(n);
+      if (!cd::is_peer(n)) method_of(n);
       in.methods.push_back(n);
     }
   }
   return in;
 }
 
-json run_json(const std::string& method, double density, const MethodRun& r,
+json run_json(const std::string& method, double density, const cd::MethodRun& r,
               const cd::RangeErrors& e, std::size_t nodes) {
   json row = {{"method", method},
               {"density", density},
@@ -350,13 +247,13 @@ struct EvalArgs : TruthArgs {
   double sparse_scale = 0.001;
 };
 
-void run_eval(const EvalArgs& a) {
-  const auto setup = a.m.finish();
+void run_eval(EvalArgs& a) {
+  auto peers = a.m.finish();
   const auto densities = parse_number_list(a.densities, "--densities");
   for (double d : densities)
     if (!(d > 0 && d <= 1)) throw Error("--densities must be in (0, 1]");
   const TruthInputs in = load_truth_inputs(a);
-  MethodRunner runner(setup.params, setup.peers, in.peer_exe);
+  cd::MethodRunner runner(a.m.p, std::move(peers), in.peer_exe);
   json results = json::array();
   fmt::print("{:>8} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}\n", "density", "method", "rmse m",
              "mse m2", "median m", "var m2", "seconds", "MB");
@@ -391,151 +288,87 @@ void run_eval(const EvalArgs& a) {
                                                     {"truth", a.truth},
                                                     {"seed", a.seed},
                                                     {"params_file", a.m.params_file},
-                                                    {"peak_rss_bytes", peak_rss_bytes()},
+                                                    {"peak_rss_bytes", common::peak_rss_bytes()},
                                                     {"results", results}}
                                                        .dump(2) +
                                                    "\n");
 }
 
 // ---- depth tune ----
-// Sec. 5.8: "a grid search over the parameter space for each method", minimising the MSE
-// on a training image at one density; the winners are written as a parameter file that
-// eval, densify and the demo then use unchanged.
-using Grid = std::vector<std::pair<std::string, std::vector<double>>>;
-
-std::map<std::string, Grid> default_grids() {
-  return {
-      {"nrc", {{"sigma_d", {0.1, 0.15, 0.25, 0.35, 0.5}}, {"sigma_c", {0.1, 0.2, 0.4, 0.8}}}},
-      {"lic", {{"sigma_c", {0.1, 0.15, 0.2, 0.3, 0.45, 0.7, 1.0, 1.5, 3.0}}}},
-      {"mrf1", {{"lambda_1st", {0.003, 0.01, 0.03, 0.1, 0.3}}, {"sigma_c", {5, 10, 22.36, 45}}}},
-      {"mrf2",
-       {{"lambda_1st", {0, 0.02, 0.075}},
-        {"lambda_2nd", {0.15, 0.5, 1.5, 5, 15}},
-        {"sigma_c", {5, 10, 22.36}}}},
-      {"cv-guided", {{"radius", {4, 8, 16}}, {"eps", {400, 1600, 6400, 25600}}}},
-      {"cv-jbf", {{"sigma_color", {3, 5, 10, 20}}, {"sigma_space", {2, 4, 8, 16}}}},
-      {"cv-fgs", {{"lambda", {30, 100, 300}}, {"sigma_color", {1, 2, 5, 10}}}},
-      {"cv-fbs",
-       {{"sigma_spatial", {4, 8, 12}},
-        {"sigma_luma", {8, 16, 32}},
-        {"sigma_chroma", {2, 4, 8}},
-        {"lambda", {0.0001, 0.001}}}},
-  };
-}
-
 struct TuneArgs : TruthArgs {
   double density = 0.01;
   std::string params_out;
   std::vector<std::string> grid_specs;  // "mrf2.lambda_2nd=5,15,45"
 };
 
-void run_tune(const TuneArgs& a) {
-  const auto setup = a.m.finish();
+std::string describe(const std::map<std::string, double>& params) {
+  std::string desc;
+  for (const auto& [n, v] : params) desc += fmt::format("{}{}={}", desc.empty() ? "" : " ", n, v);
+  return desc;
+}
+
+void run_tune(TuneArgs& a) {
+  auto peers = a.m.finish();
   if (!(a.density > 0 && a.density <= 1)) throw Error("--density must be in (0, 1]");
   if (a.params_out.empty() && a.json_path.empty()) throw Error("give --params-out or --json");
-  auto grids = default_grids();
-  for (const auto& spec : a.grid_specs) {
-    const auto eq = spec.find('='), dot = spec.find('.');
-    if (eq == std::string::npos || dot == std::string::npos || dot > eq)
-      throw Error("--grid '" + spec + "': expected method.param=v1,v2,...");
-    const std::string method = spec.substr(0, dot), name = spec.substr(dot + 1, eq - dot - 1);
-    auto values = parse_number_list(spec.substr(eq + 1), "--grid");
-    auto& g = grids[method];
-    bool found = false;
-    for (auto& [k, v] : g)
-      if (k == name) v = values, found = true;
-    if (!found) g.emplace_back(name, values);
-  }
+  auto grids = cd::default_tune_grids();
+  for (const auto& spec : a.grid_specs) cd::set_grid_axis(grids, spec);
   const TruthInputs in = load_truth_inputs(a);
-  MethodRunner runner(setup.params, setup.peers, in.peer_exe);
+  cd::MethodRunner runner(a.m.p, std::move(peers), in.peer_exe);
   const auto nodes = cd::sample_measurements(in.truth, a.density, a.seed);
   if (nodes.empty()) throw Error(a.truth + ": no known ground-truth pixel to sample");
   runner.set_inputs(in.image, nodes, in.camera ? &*in.camera : nullptr);
   note(fmt::format("{}: {}x{}, density {} ({} nodes), seed {}", a.image, in.image.width,
                    in.image.height, a.density, nodes.size(), a.seed));
-  ParamTable best_table;
+  StderrLog log;
+  common::ParamTable best_table;
   json methods_json = json::array();
   fmt::print("{:>9} {:>10} {:>10} {:>6}  {}\n", "method", "best mse", "rmse m", "runs",
              "parameters");
   for (const auto& m : in.methods) {
     const auto it = grids.find(m);
-    const Grid grid = it == grids.end() ? Grid{} : it->second;
-    if (!is_peer(m))  // check names before spending time
-      for (const auto& [k, _] : grid) {
-        cd::DensifyParams probe;
-        set_param(&probe, m, k, 0);
-      }
-    std::size_t total = 1;
-    for (const auto& [_, v] : grid) total *= v.size();
+    const auto t =
+        cd::tune_method(runner, m, it == grids.end() ? cd::TuneGrid{} : it->second, in.truth, &log);
     json runs = json::array();
-    double best = INFINITY;
-    std::map<std::string, double> best_params;
-    for (std::size_t i = 0; i < total; ++i) {
-      std::map<std::string, double> o;
-      std::size_t k = i;
-      for (const auto& [name, values] : grid) {
-        o[name] = values[k % values.size()];
-        k /= values.size();
-      }
-      std::string desc;
-      for (const auto& [n, v] : o) desc += fmt::format("{}{}={}", desc.empty() ? "" : " ", n, v);
-      note(fmt::format("{} {}/{}: {}", m, i + 1, total, desc.empty() ? "(no parameters)" : desc));
-      MethodRun r;
-      try {
-        r = runner.run(m, o);
-      } catch (const std::invalid_argument& e) {  // e.g. a parameter the method refuses
-        runs.push_back({{"params", o}, {"error", e.what()}});
-        continue;
-      }
-      const auto e = cd::range_errors(r.range, in.truth);
-      const bool converged = !r.solver || r.solver->converged;
-      runs.push_back({{"params", o},
-                      {"mse", e.mse},
-                      {"rmse", e.rmse},
-                      {"seconds", r.seconds},
-                      {"converged", converged}});
-      if (converged && e.mse < best) best = e.mse, best_params = r.params;
-    }
-    if (!std::isfinite(best)) throw Error(m + ": no parameter setting worked");
-    std::map<std::string, double> tuned;  // only what the grid varied, plus fixed peer params
-    for (const auto& [name, _] : grid)
-      tuned[name] = best_params.count(name) ? best_params[name] : 0;
-    if (!tuned.empty()) best_table[m] = tuned;
-    std::string desc;
-    for (const auto& [n, v] : tuned) desc += fmt::format("{}{}={}", desc.empty() ? "" : " ", n, v);
-    fmt::print("{:>9} {:>10.5f} {:>10.4f} {:>6}  {}\n", m, best, std::sqrt(best), total,
-               desc.empty() ? "-" : desc);
+    for (const auto& r : t.runs)
+      runs.push_back(r.error.empty() ? json{{"params", r.params},
+                                            {"mse", r.mse},
+                                            {"rmse", r.rmse},
+                                            {"seconds", r.seconds},
+                                            {"converged", r.converged}}
+                                     : json{{"params", r.params}, {"error", r.error}});
+    if (!t.best_params.empty()) best_table[m] = t.best_params;
+    const std::string desc = describe(t.best_params);
+    fmt::print("{:>9} {:>10.5f} {:>10.4f} {:>6}  {}\n", m, t.best_mse, std::sqrt(t.best_mse),
+               t.runs.size(), desc.empty() ? "-" : desc);
     std::fflush(stdout);
     methods_json.push_back(
-        {{"method", m}, {"best_mse", best}, {"best_params", tuned}, {"runs", runs}});
+        {{"method", m}, {"best_mse", t.best_mse}, {"best_params", t.best_params}, {"runs", runs}});
   }
-  json doc = {{"image", a.image},       {"truth", a.truth},
-              {"density", a.density},   {"seed", a.seed},
-              {"objective", "mse"},     {"params", json::parse(param_table_json(best_table))},
-              {"methods", methods_json}};
+  const json params = json::parse(common::param_file_json(best_table));
+  json doc = {{"image", a.image},   {"truth", a.truth}, {"density", a.density},   {"seed", a.seed},
+              {"objective", "mse"}, {"params", params}, {"methods", methods_json}};
   if (!a.params_out.empty())
-    common::write_file_atomically(a.params_out,
-                                  json{{"tuned_on", a.image},
-                                       {"density", a.density},
-                                       {"seed", a.seed},
-                                       {"params", json::parse(param_table_json(best_table))}}
-                                          .dump(2) +
-                                      "\n");
+    common::write_file_atomically(
+        a.params_out,
+        json{{"tuned_on", a.image}, {"density", a.density}, {"seed", a.seed}, {"params", params}}
+                .dump(2) +
+            "\n");
   if (!a.json_path.empty()) common::write_file_atomically(a.json_path, doc.dump(2) + "\n");
 }
 
 // ---- depth middlebury ----
-void run_middlebury(const MiddleburyArgs& args) {
-  const MiddleburyScene m = load_middlebury(args);
+void run_middlebury(const cd::MiddleburyOptions& o) {
+  const cd::MiddleburyScene m = cd::load_middlebury(o);
   const auto& cam = m.camera;
-  common::StagedDirectory dir(m.args.out);
+  common::StagedDirectory dir(m.options.out);
   cd::write_png(dir.path("image.png"), m.image);
   cd::write_pfm(dir.path("depth.pfm"), m.depth);
   cd::write_pfm(dir.path("range.pfm"), m.range);
   common::write_file_atomically(dir.path("intrinsics.txt"),
                                 fmt::format("{} {} {} {}\n", cam.fx, cam.fy, cam.cx, cam.cy));
   dir.commit();
-  fmt::print("{}: {}x{}, {} pixels with ground truth ({:.1f} %)\n", m.args.out, m.range.width,
+  fmt::print("{}: {}x{}, {} pixels with ground truth ({:.1f} %)\n", m.options.out, m.range.width,
              m.range.height, m.known, 100.0 * m.known / m.range.pixels());
 }
 
@@ -563,7 +396,7 @@ void add_depth_commands(CLI::App& app) {
   s->add_flag("--projective", sa->o.projective, "render through a pinhole camera");
   s->callback([sa] { run_synth(*sa); });
 
-  auto ma = std::make_shared<MiddleburyArgs>();
+  auto ma = std::make_shared<cd::MiddleburyOptions>();
   auto* mb = depth->add_subcommand(
       "middlebury", "Middlebury disparity (.npy/.npz) to range ground truth and intrinsics");
   mb->add_option("--disparity", ma->disparity,

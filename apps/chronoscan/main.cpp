@@ -24,6 +24,9 @@ int main(int argc, char** argv) {
       "chronoscan - precision timing and measurement for inference with laser and vision\n"
       "(an implementation of A. Harrison's 2010 Oxford thesis)"};
   app.require_subcommand(1);
+  // Every flag is bound to a library Options field: --help shows that field's default (the
+  // one place it is written); subcommands inherit this setting.
+  app.option_defaults()->always_capture_default();
   app.set_version_flag("--version", std::string("chronoscan ") + CHRONOSCAN_VERSION);
   app.footer(
       "Examples:\n"

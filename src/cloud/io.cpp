@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "chronoscan/common/atomic_file.hpp"
+#include "chronoscan/common/text.hpp"
 #include "io_internal.hpp"
 
 namespace chronoscan::cloud {
@@ -21,24 +22,6 @@ void fail(std::string_view source, const std::string& where, const std::string& 
   if (!where.empty()) m += where + ": ";
   m += what;
   throw CloudIoError(m);
-}
-
-std::string quote(std::string_view token) {
-  std::string out = "'";
-  const std::size_t n = std::min<std::size_t>(token.size(), 40);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto c = static_cast<unsigned char>(token[i]);
-    if (c >= 0x20 && c < 0x7f && c != '\'') {
-      out += static_cast<char>(c);
-    } else {
-      static const char* hex = "0123456789abcdef";
-      out += "\\x";
-      out += hex[c >> 4];
-      out += hex[c & 15];
-    }
-  }
-  if (token.size() > n) out += "...";
-  return out + "'";
 }
 
 std::size_t scalar_size(ScalarType t) {
@@ -185,19 +168,13 @@ bool fits(double v, ScalarType t) {
 }
 
 bool parse_int64(std::string_view s, std::int64_t* out) {
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  if (s.empty() || s[0] == '+') return false;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
-  return r.ec == std::errc() && r.ptr == s.data() + s.size();
+  return common::parse_integer(s, out) == common::NumberStatus::kOk;
 }
 
 bool parse_double(std::string_view s, double* out) {
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  if (s.empty() || s[0] == '+') return false;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
-  if (r.ptr != s.data() + s.size()) return false;
-  // from_chars reports out-of-range values as an error; such a token is not a usable number.
-  return r.ec == std::errc();
+  // Out-of-range values are not usable numbers; inf and nan are left to the caller.
+  const common::NumberStatus status = common::parse_real(s, out);
+  return status == common::NumberStatus::kOk || status == common::NumberStatus::kNotFinite;
 }
 
 bool parse_typed(std::string_view s, ScalarType t, double* out) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "chronoscan/cloud/io.hpp"
+#include "chronoscan/common/text.hpp"
 
 namespace chronoscan::cloud::io_detail {
 
@@ -16,7 +17,7 @@ namespace chronoscan::cloud::io_detail {
 [[noreturn]] void fail(std::string_view source, const std::string& where, const std::string& what);
 
 /// A token for a message: at most 40 characters, non-printable bytes as \xNN, in quotes.
-std::string quote(std::string_view token);
+using common::quote;
 
 /// The scalar types of PLY (PCD's TYPE/SIZE pairs map onto the same set).
 enum class ScalarType : std::uint8_t {
@@ -43,8 +44,9 @@ void store_scalar(std::string* out, double v, ScalarType t, bool big_endian);
 /// for double; in range, or not finite, for float).
 bool fits(double v, ScalarType t);
 
-/// Parses a whole token as a number. Integers: optional sign, decimal digits. Reals: what
-/// strtod accepts in the C locale except hex (nan and inf included; the caller decides).
+/// Parses a whole token as a number (common::parse_integer, common::parse_real). Integers:
+/// optional sign, decimal digits. Reals: decimal, no hex; nan and inf included (the caller
+/// decides); out of range rejected.
 bool parse_int64(std::string_view s, std::int64_t* out);
 bool parse_double(std::string_view s, double* out);
 /// Parses `s` as a value of type t: integer types must be integral and in range; float

@@ -259,23 +259,24 @@ std::uint32_t load_u32(const unsigned char* p) {
          std::uint32_t{p[3]} << 24;
 }
 
-}  // namespace
+// The body's values, one column per field component, decoded from any of the encodings.
+struct PcdBody {
+  const Header& h;
+  std::string_view src;
+  std::size_t n = h.points;
+  std::vector<bool> is_rgb;
+  std::vector<std::vector<double>> cols;
 
-PointCloud parse_pcd(std::string_view bytes, std::string_view src, ReadStats* stats) {
-  const Header h = parse_header(bytes, src);
-  stats->encoding = h.data;
-  stats->declared_points = h.points;
-  const std::size_t n = h.points;
-  std::vector<bool> is_rgb(h.fields.size());
-  for (std::size_t i = 0; i < h.fields.size(); ++i) {
-    const auto& f = h.fields[i];
-    is_rgb[i] = slot_for(f.name, f.type, f.size, f.count) == kRgb;
+  PcdBody(const Header& header, std::string_view source)
+      : h(header), src(source), is_rgb(h.fields.size()), cols(h.columns) {
+    for (std::size_t i = 0; i < h.fields.size(); ++i) {
+      const auto& f = h.fields[i];
+      is_rgb[i] = slot_for(f.name, f.type, f.size, f.count) == kRgb;
+    }
   }
-  std::vector<std::vector<double>> cols(h.columns);
-  const std::string_view body = bytes.substr(h.body);
 
   // Decodes point-major (stride = record) or field-major (stride = value size) layouts.
-  const auto decode = [&](const unsigned char* base, bool field_major) {
+  void decode(const unsigned char* base, bool field_major) {
     for (auto& c : cols) c.resize(n);
     for (std::size_t fi = 0; fi < h.fields.size(); ++fi) {
       const auto& f = h.fields[fi];
@@ -288,9 +289,9 @@ PointCloud parse_pcd(std::string_view bytes, std::string_view src, ReadStats* st
           col[i] = is_rgb[fi] ? static_cast<double>(load_u32(p)) : load_field(p, f);
       }
     }
-  };
+  }
 
-  if (h.data == "ascii") {
+  void read_ascii(std::string_view body) {
     // At least two bytes per value: do not trust POINTS beyond what the data can hold.
     const std::size_t cap =
         std::min<std::size_t>(n, body.size() / (2 * std::max<std::size_t>(h.columns, 1)) + 1);
@@ -344,14 +345,18 @@ PointCloud parse_pcd(std::string_view bytes, std::string_view src, ReadStats* st
     if (got != n)
       fail(src, "line " + std::to_string(lines.line_number()),
            "found " + std::to_string(got) + " points, " + std::to_string(n) + " declared");
-  } else if (h.data == "binary") {
+  }
+
+  void read_binary(std::string_view body) {
     if (h.record != 0 && n > body.size() / h.record)
       fail(src, "byte " + std::to_string(h.body),
            "truncated: " + std::to_string(n) + " points of " + std::to_string(h.record) +
                " bytes need " + std::to_string(n * h.record) + " bytes, " +
                std::to_string(body.size()) + " present");
     decode(reinterpret_cast<const unsigned char*>(body.data()), false);
-  } else {
+  }
+
+  void read_compressed(std::string_view body) {
     if (body.size() < 8)
       fail(src, "byte " + std::to_string(h.body),
            "truncated: binary_compressed needs 8 size bytes");
@@ -375,73 +380,93 @@ PointCloud parse_pcd(std::string_view bytes, std::string_view src, ReadStats* st
     decode(reinterpret_cast<const unsigned char*>(raw.data()), true);
   }
 
-  // Assemble, dropping points with a non-finite position.
-  std::array<int, kSlots> slot;
-  slot.fill(-1);
-  std::vector<bool> used(h.columns);
-  for (const auto& f : h.fields) {
-    const Slot s = slot_for(f.name, f.type, f.size, f.count);
-    if (s < kSlots && slot[s] < 0) slot[s] = static_cast<int>(f.column);
-  }
-  if (slot[kX] < 0 || slot[kY] < 0 || slot[kZ] < 0)
-    fail(src, "", "the PCD file has no x, y and z fields");
-  const auto group = [&](Slot a, Slot b, Slot c) {
-    if (slot[a] >= 0 && slot[b] >= 0 && slot[c] >= 0) return true;
-    slot[a] = slot[b] = slot[c] = -1;
-    return false;
-  };
-  group(kX, kY, kZ);
-  const bool normals = group(kNx, kNy, kNz), viewpoints = group(kVx, kVy, kVz);
-  for (int s : slot)
-    if (s >= 0) used[s] = true;
-  std::vector<std::size_t> keep;
-  keep.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (std::isfinite(cols[slot[kX]][i]) && std::isfinite(cols[slot[kY]][i]) &&
-        std::isfinite(cols[slot[kZ]][i]))
-      keep.push_back(i);
-  }
-  stats->nan_points_dropped = n - keep.size();
-  PointCloud cloud;
-  const auto vec3 = [&](int a, int b, int c) {
-    std::vector<Vec3> v(keep.size());
-    for (std::size_t j = 0; j < keep.size(); ++j)
-      v[j] = Vec3(cols[a][keep[j]], cols[b][keep[j]], cols[c][keep[j]]);
-    return v;
-  };
-  cloud.points = vec3(slot[kX], slot[kY], slot[kZ]);
-  if (normals) cloud.normals = vec3(slot[kNx], slot[kNy], slot[kNz]);
-  if (viewpoints) cloud.viewpoints = vec3(slot[kVx], slot[kVy], slot[kVz]);
-  const auto pick = [&](std::size_t c) {
-    std::vector<double> v(keep.size());
-    for (std::size_t j = 0; j < keep.size(); ++j) v[j] = cols[c][keep[j]];
-    return v;
-  };
-  if (slot[kT] >= 0) cloud.times = pick(slot[kT]);
-  if (slot[kRgb] >= 0) {
-    cloud.colors.resize(keep.size());
-    for (std::size_t j = 0; j < keep.size(); ++j) {
-      const auto bits = static_cast<std::uint32_t>(cols[slot[kRgb]][keep[j]]);
-      cloud.colors[j] = {static_cast<std::uint8_t>(bits >> 16),
-                         static_cast<std::uint8_t>(bits >> 8), static_cast<std::uint8_t>(bits)};
+  // Assembles the cloud, dropping points with a non-finite position.
+  PointCloud assemble(ReadStats* stats) {
+    std::array<int, kSlots> slot;
+    slot.fill(-1);
+    std::vector<bool> used(h.columns);
+    for (const auto& f : h.fields) {
+      const Slot s = slot_for(f.name, f.type, f.size, f.count);
+      if (s < kSlots && slot[s] < 0) slot[s] = static_cast<int>(f.column);
     }
-  }
-  for (const auto& f : h.fields) {
-    const Slot s = slot_for(f.name, f.type, f.size, f.count);
-    if (s == kPad) continue;
-    for (std::size_t k = 0; k < f.count; ++k) {
-      const std::size_t c = f.column + k;
-      if (used[c]) continue;
-      std::string name = f.count > 1 ? f.name + "_" + std::to_string(k) : f.name;
-      if (s == kRgb) {
-        // A second rgb/rgba field: keep its packed bits.
-        cloud.extra.push_back({std::move(name), "uint", pick(c)});
-        continue;
+    if (slot[kX] < 0 || slot[kY] < 0 || slot[kZ] < 0)
+      fail(src, "", "the PCD file has no x, y and z fields");
+    const auto group = [&](Slot a, Slot b, Slot c) {
+      if (slot[a] >= 0 && slot[b] >= 0 && slot[c] >= 0) return true;
+      slot[a] = slot[b] = slot[c] = -1;
+      return false;
+    };
+    group(kX, kY, kZ);
+    const bool normals = group(kNx, kNy, kNz), viewpoints = group(kVx, kVy, kVz);
+    for (int s : slot)
+      if (s >= 0) used[s] = true;
+    std::vector<std::size_t> keep;
+    keep.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::isfinite(cols[slot[kX]][i]) && std::isfinite(cols[slot[kY]][i]) &&
+          std::isfinite(cols[slot[kZ]][i]))
+        keep.push_back(i);
+    }
+    stats->nan_points_dropped = n - keep.size();
+    PointCloud cloud;
+    const auto vec3 = [&](int a, int b, int c) {
+      std::vector<Vec3> v(keep.size());
+      for (std::size_t j = 0; j < keep.size(); ++j)
+        v[j] = Vec3(cols[a][keep[j]], cols[b][keep[j]], cols[c][keep[j]]);
+      return v;
+    };
+    cloud.points = vec3(slot[kX], slot[kY], slot[kZ]);
+    if (normals) cloud.normals = vec3(slot[kNx], slot[kNy], slot[kNz]);
+    if (viewpoints) cloud.viewpoints = vec3(slot[kVx], slot[kVy], slot[kVz]);
+    const auto pick = [&](std::size_t c) {
+      std::vector<double> v(keep.size());
+      for (std::size_t j = 0; j < keep.size(); ++j) v[j] = cols[c][keep[j]];
+      return v;
+    };
+    if (slot[kT] >= 0) cloud.times = pick(slot[kT]);
+    if (slot[kRgb] >= 0) {
+      cloud.colors.resize(keep.size());
+      for (std::size_t j = 0; j < keep.size(); ++j) {
+        const auto bits = static_cast<std::uint32_t>(cols[slot[kRgb]][keep[j]]);
+        cloud.colors[j] = {static_cast<std::uint8_t>(bits >> 16),
+                           static_cast<std::uint8_t>(bits >> 8), static_cast<std::uint8_t>(bits)};
       }
-      cloud.extra.push_back({std::move(name), scalar_name(field_scalar(f)), pick(c)});
     }
+    for (const auto& f : h.fields) {
+      const Slot s = slot_for(f.name, f.type, f.size, f.count);
+      if (s == kPad) continue;
+      for (std::size_t k = 0; k < f.count; ++k) {
+        const std::size_t c = f.column + k;
+        if (used[c]) continue;
+        std::string name = f.count > 1 ? f.name + "_" + std::to_string(k) : f.name;
+        if (s == kRgb) {
+          // A second rgb/rgba field: keep its packed bits.
+          cloud.extra.push_back({std::move(name), "uint", pick(c)});
+          continue;
+        }
+        cloud.extra.push_back({std::move(name), scalar_name(field_scalar(f)), pick(c)});
+      }
+    }
+    return cloud;
   }
-  return cloud;
+};
+
+}  // namespace
+
+PointCloud parse_pcd(std::string_view bytes, std::string_view src, ReadStats* stats) {
+  const Header h = parse_header(bytes, src);
+  stats->encoding = h.data;
+  stats->declared_points = h.points;
+  PcdBody body(h, src);
+  const std::string_view data = bytes.substr(h.body);
+  if (h.data == "ascii") {
+    body.read_ascii(data);
+  } else if (h.data == "binary") {
+    body.read_binary(data);
+  } else {
+    body.read_compressed(data);
+  }
+  return body.assemble(stats);
 }
 
 std::string encode_pcd_binary(const PointCloud& cloud, std::string_view dest) {

@@ -308,6 +308,364 @@ std::int64_t floor_index(double x, double h) {
   return static_cast<std::int64_t>(std::floor(x / h));
 }
 
+bool gather(const Grid& g, std::uint32_t id, int x, int y, int z, double* v) {
+  bool defined = true;
+  for (int c = 0; c < 8; ++c) {
+    v[c] = g.value(id, x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
+    defined = defined && !std::isnan(v[c]);
+  }
+  return defined;
+}
+
+unsigned signs_of(const double* v) {
+  unsigned s = 0;
+  for (int c = 0; c < 8; ++c)
+    if (v[c] >= 0) s |= 1u << c;
+  return s;
+}
+
+/// One marching_cubes_batch run: the sparse grid of kB^3-cell blocks the seeds' bands
+/// touch, filled stage by stage (each stage block by block, in parallel).
+struct BatchRun {
+  const BatchField& field;
+  const std::vector<Vec3>& seeds;
+  double h = 0, band = 0;
+  unsigned threads = 0;
+  Grid g;
+  /// (block key, seed) for every block a seed's cell range (and its far corners) touches.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs;
+  std::vector<std::size_t> first;  // CSR: block b's seeds are pairs[first[b] .. first[b+1])
+  std::size_t vertex_total = 0, centre_total = 0;
+
+  BatchRun(const BatchField& f, const std::vector<Vec3>& s, const MarchingCubesOptions& o)
+      : field(f),
+        seeds(s),
+        h(o.voxel),
+        band(o.band > 0 ? o.band : 2 * o.voxel),
+        threads(o.threads) {
+    g.h = h;
+  }
+  std::size_t blocks() const { return g.blocks.size(); }
+
+  /// Runs `per_block(bi)` for every block in parallel.
+  template <class PerBlock>
+  void each_block(std::size_t grain, PerBlock per_block) {
+    parallel_for(
+        blocks(),
+        [&](std::size_t b0, std::size_t b1) {
+          for (std::size_t bi = b0; bi < b1; ++bi) per_block(bi);
+        },
+        threads, grain);
+  }
+
+  /// Grid base: one cell below the lowest cell any seed reaches.
+  void place_grid() {
+    for (int d = 0; d < 3; ++d)
+      g.base[static_cast<std::size_t>(d)] = std::numeric_limits<std::int64_t>::max();
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+      if (!seeds[i].allFinite())
+        throw std::invalid_argument("marching_cubes: seed " + std::to_string(i) + " is not finite");
+      for (int d = 0; d < 3; ++d) {
+        auto& b = g.base[static_cast<std::size_t>(d)];
+        b = std::min(b, floor_index(seeds[i][d] - band, h) - 1);
+      }
+    }
+  }
+
+  void collect_seed_blocks() {
+    pairs.reserve(seeds.size() * 2);
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+      std::int64_t lo[3], hi[3];
+      for (int d = 0; d < 3; ++d) {
+        lo[d] = (floor_index(seeds[i][d] - band, h) - g.base[static_cast<std::size_t>(d)]) / kB;
+        hi[d] = (floor_index(seeds[i][d] + band, h) + 1 - g.base[static_cast<std::size_t>(d)]) / kB;
+        if (hi[d] >= kMaxBlocksPerAxis - 1)
+          throw std::invalid_argument("marching_cubes: grid too fine for the seeds' extent");
+      }
+      for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
+        for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
+          for (std::int64_t x = lo[0]; x <= hi[0]; ++x)
+            pairs.emplace_back(pack(x, y, z), static_cast<std::uint32_t>(i));
+    }
+    std::sort(pairs.begin(), pairs.end());
+  }
+
+  /// The blocks, in key order, with their neighbour ids.
+  void index_blocks() {
+    std::unordered_map<std::uint64_t, std::uint32_t> ids;
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      if (i > 0 && pairs[i].first == pairs[i - 1].first) continue;
+      const std::uint64_t k = pairs[i].first;
+      ids.emplace(k, static_cast<std::uint32_t>(first.size()));
+      first.push_back(i);
+      Block b;
+      b.coord = {static_cast<std::int64_t>(k & 0x1FFFFF),
+                 static_cast<std::int64_t>((k >> 21) & 0x1FFFFF),
+                 static_cast<std::int64_t>(k >> 42)};
+      g.blocks.push_back(std::move(b));
+    }
+    first.push_back(pairs.size());
+    for (auto& b : g.blocks) {
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const auto it = ids.find(pack(b.coord[0] + dx, b.coord[1] + dy, b.coord[2] + dz));
+            b.nb[static_cast<std::size_t>((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1))] =
+                it == ids.end() ? kNone : it->second;
+          }
+    }
+  }
+
+  /// 1. Marks the cells whose box is within `band` of a seed.
+  void mark_cells(std::size_t bi) {
+    const double band2 = band * band;
+    Block& b = g.blocks[bi];
+    for (std::size_t p = first[bi]; p < first[bi + 1]; ++p) {
+      const Vec3& s = seeds[pairs[p].second];
+      int lo[3], hi[3];
+      for (int d = 0; d < 3; ++d) {
+        const std::int64_t off =
+            g.base[static_cast<std::size_t>(d)] + b.coord[static_cast<std::size_t>(d)] * kB;
+        lo[d] = static_cast<int>(std::max<std::int64_t>(floor_index(s[d] - band, h) - off, 0));
+        hi[d] = static_cast<int>(std::min<std::int64_t>(floor_index(s[d] + band, h) - off, kB - 1));
+      }
+      for (int z = lo[2]; z <= hi[2]; ++z)
+        for (int y = lo[1]; y <= hi[1]; ++y)
+          for (int x = lo[0]; x <= hi[0]; ++x) {
+            const Vec3 c0 = g.corner(static_cast<std::uint32_t>(bi), x, y, z);
+            const Vec3 c1 = g.corner(static_cast<std::uint32_t>(bi), x + 1, y + 1, z + 1);
+            double d2 = 0;
+            for (int d = 0; d < 3; ++d) {
+              const double e = std::max({0.0, c0[d] - s[d], s[d] - c1[d]});
+              d2 += e * e;
+            }
+            if (d2 <= band2) set_bit(&b.marked, local(x, y, z));
+          }
+    }
+  }
+
+  /// Per-chunk buffers of evaluate_corners.
+  struct Queries {
+    std::vector<Vec3> q;
+    std::vector<int> where;
+    std::vector<double> out;
+  };
+
+  /// 2. Evaluates every corner of a marked cell once, in the block that owns it.
+  void evaluate_corners(std::size_t bi, Queries* s) {
+    const auto id = static_cast<std::uint32_t>(bi);
+    s->q.clear();
+    s->where.clear();
+    const auto need = needed_corners(g, id);
+    for (int z = 0; z < kB; ++z) {
+      for (std::uint64_t w = need[static_cast<std::size_t>(z)]; w != 0; w &= w - 1) {
+        const int l = 64 * z + __builtin_ctzll(w);
+        s->q.push_back(g.corner(id, l % kB, (l / kB) % kB, z));
+        s->where.push_back(l);
+      }
+    }
+    Block& b = g.blocks[bi];
+    if (s->q.empty()) return;
+    s->out.assign(s->q.size(), kNaN);
+    field(s->q.data(), s->q.size(), s->out.data());
+    b.value.assign(kB3, kNaN);
+    for (std::size_t j = 0; j < s->q.size(); ++j)
+      b.value[static_cast<std::size_t>(s->where[j])] = s->out[j];
+    b.evaluations = s->q.size();
+  }
+
+  /// 3. Active cells: marked, every corner defined, and a sign change.
+  void find_active_cells(std::size_t bi) {
+    double v[8];
+    const auto id = static_cast<std::uint32_t>(bi);
+    Block& b = g.blocks[bi];
+    for (int l = 0; l < kB3; ++l) {
+      if (!bit(b.marked, l)) continue;
+      ++b.visited;
+      const int x = l % kB, y = (l / kB) % kB, z = l / (kB * kB);
+      if (!gather(g, id, x, y, z, v)) {
+        ++b.undefined;
+        continue;
+      }
+      const unsigned s = signs_of(v);
+      if (s == 0 || s == 255) continue;
+      ++b.with_surface;
+      set_bit(&b.active, l);
+    }
+  }
+
+  /// 4. One vertex per cut grid edge of an active cell, in the block owning the edge's
+  /// lower corner.
+  void place_vertices(std::size_t bi) {
+    const auto id = static_cast<std::uint32_t>(bi);
+    Block& b = g.blocks[bi];
+    if (b.value.empty()) return;
+    b.vid.assign(3 * kB3, kNone);
+    for (int l = 0; l < kB3; ++l) {
+      const double f0 = b.value[static_cast<std::size_t>(l)];
+      if (std::isnan(f0)) continue;
+      const int p[3] = {l % kB, (l / kB) % kB, l / (kB * kB)};
+      for (int a = 0; a < 3; ++a) {
+        int q[3] = {p[0], p[1], p[2]};
+        ++q[a];
+        const double f1 = g.value(id, q[0], q[1], q[2]);
+        if (std::isnan(f1) || (f0 >= 0) == (f1 >= 0)) continue;
+        const int u = (a + 1) % 3, w = (a + 2) % 3;
+        bool used = false;
+        for (int k = 0; k < 4 && !used; ++k) {
+          int c[3] = {p[0], p[1], p[2]};
+          c[u] -= k & 1;
+          c[w] -= (k >> 1) & 1;
+          used = g.active(id, c[0], c[1], c[2]);
+        }
+        if (!used) continue;
+        const double t = std::clamp(f0 / (f0 - f1), kMinT, 1 - kMinT);  // linear interpolation
+        Vec3 x = g.corner(id, p[0], p[1], p[2]);
+        x[a] += t * h;
+        b.vid[static_cast<std::size_t>(3 * l + a)] = static_cast<std::uint32_t>(b.vertices.size());
+        b.vertices.push_back(x);
+      }
+    }
+  }
+
+  /// Global indices of the edge vertices: block by block.
+  void number_vertices() {
+    for (auto& b : g.blocks) {
+      b.vertex_base = static_cast<std::uint32_t>(vertex_total);
+      vertex_total += b.vertices.size();
+      if (vertex_total >= kCentreFlag)
+        throw std::invalid_argument("marching_cubes: more than 2^31 - 1 vertices");
+    }
+  }
+
+  /// Global index (and position) of the vertex on edge e of cell (x, y, z) of block id.
+  std::uint32_t edge_vertex(std::uint32_t id, int x, int y, int z, int e,
+                            const Vec3** where) const {
+    const int a = e / 4, u = (a + 1) % 3, w = (a + 2) % 3;
+    int c[3] = {x, y, z};
+    c[u] += e & 1;
+    c[w] += (e >> 1) & 1;
+    const auto [owner, ol] = g.resolve(id, c[0], c[1], c[2]);
+    const Block& ob = g.blocks[owner];
+    const std::uint32_t lv = ob.vid[static_cast<std::size_t>(3 * ol + a)];
+    if (where) *where = &ob.vertices[lv];
+    return ob.vertex_base + lv;
+  }
+
+  /// Which ambiguous faces of a cell with corner values v join its positive corners.
+  static unsigned join_mask(const double* v, unsigned s) {
+    unsigned join = 0;
+    for (int f = 0; f < 6; ++f) {
+      if (!mc_detail::face_ambiguous(s, f)) continue;
+      // Asymptotic decider on the face's corners in the canonical in-face order
+      // (identical for both cells sharing the face).
+      const int a = f / 2, u = (a + 1) % 3, w = (a + 2) % 3, base = (f & 1) << a;
+      const double f00 = v[base], f10 = v[base | (1 << u)], f11 = v[base | (1 << u) | (1 << w)],
+                   f01 = v[base | (1 << w)];
+      const double num = f00 * f11 - f10 * f01;
+      const bool join_pos = f00 >= 0 ? num >= 0 : num <= 0;  // saddle value >= 0
+      if (join_pos) join |= 1u << f;
+    }
+    return join;
+  }
+
+  /// The triangles of active cell l of block id, from the table.
+  void triangulate_cell(std::uint32_t id, int l) {
+    Block& b = g.blocks[id];
+    double v[8];
+    const int x = l % kB, y = (l / kB) % kB, z = l / (kB * kB);
+    gather(g, id, x, y, z, v);
+    const unsigned s = signs_of(v);
+    const auto& poly = mc_detail::cell_polygons(s, join_mask(v, s));
+    std::uint32_t centre[4] = {};
+    if (poly.centre_loops) {
+      std::size_t at = 0;
+      for (int c = 0; c < poly.loop_count; ++c) {
+        const int n = poly.loop_length[static_cast<std::size_t>(c)];
+        if ((poly.centre_loops >> c) & 1u) {
+          Vec3 sum = Vec3::Zero();
+          for (int i = 0; i < n; ++i) {
+            const Vec3* p = nullptr;
+            edge_vertex(id, x, y, z, poly.loop_edges[at + static_cast<std::size_t>(i)], &p);
+            sum += *p;
+          }
+          centre[c] = kCentreFlag | static_cast<std::uint32_t>(b.centres.size());
+          b.centres.push_back(sum / n);
+        }
+        at += static_cast<std::size_t>(n);
+      }
+    }
+    for (int t = 0; t < poly.triangle_count; ++t) {
+      std::array<std::uint32_t, 3> tri{};
+      for (int k = 0; k < 3; ++k) {
+        const int e = poly.triangles[static_cast<std::size_t>(t)][static_cast<std::size_t>(k)];
+        tri[static_cast<std::size_t>(k)] =
+            e < 12 ? edge_vertex(id, x, y, z, e, nullptr) : centre[e - 12];
+      }
+      b.triangles.push_back(tri);
+    }
+  }
+
+  /// 5. Triangles of the active cells.
+  void triangulate(std::size_t bi) {
+    const auto id = static_cast<std::uint32_t>(bi);
+    for (int l = 0; l < kB3; ++l)
+      if (bit(g.blocks[bi].active, l)) triangulate_cell(id, l);
+  }
+
+  /// Centre vertices follow the edge vertices, block by block; triangles get their indices.
+  void number_centres() {
+    for (auto& b : g.blocks) {
+      b.centre_base = static_cast<std::uint32_t>(vertex_total + centre_total);
+      centre_total += b.centres.size();
+      if (vertex_total + centre_total >= kCentreFlag)
+        throw std::invalid_argument("marching_cubes: more than 2^31 - 1 vertices");
+    }
+    if (centre_total == 0) return;
+    each_block(16, [this](std::size_t bi) {
+      Block& b = g.blocks[bi];
+      if (b.centres.empty()) return;
+      for (auto& t : b.triangles)
+        for (auto& v : t)
+          if (v & kCentreFlag) v = b.centre_base + (v & ~kCentreFlag);
+    });
+  }
+
+  /// The blocks' vertices, centres and triangles in block order; the counts in `summary`.
+  TriangleMesh assemble(MarchingCubesSummary* summary) const {
+    TriangleMesh mesh;
+    mesh.vertices.reserve(vertex_total + centre_total);
+    MarchingCubesSummary sum;
+    for (auto& b : g.blocks)
+      mesh.vertices.insert(mesh.vertices.end(), b.vertices.begin(), b.vertices.end());
+    for (auto& b : g.blocks)
+      mesh.vertices.insert(mesh.vertices.end(), b.centres.begin(), b.centres.end());
+    for (auto& b : g.blocks) {
+      mesh.triangles.insert(mesh.triangles.end(), b.triangles.begin(), b.triangles.end());
+      sum.cells_visited += b.visited;
+      sum.cells_with_surface += b.with_surface;
+      sum.cells_undefined += b.undefined;
+      sum.field_evaluations += b.evaluations;
+      sum.centre_vertices += b.centres.size();
+    }
+    if (summary) {
+      const std::size_t nb = blocks();
+      sum.blocks = nb;
+      sum.voxel = h;
+      sum.band = band;
+      sum.message = "marching cubes: voxel " + std::to_string(h) + " m, band " +
+                    std::to_string(band) + " m, " + std::to_string(sum.cells_visited) +
+                    " cells visited in " + std::to_string(nb) + " blocks, " +
+                    std::to_string(sum.cells_with_surface) + " with surface, " +
+                    std::to_string(sum.cells_undefined) + " undefined, " +
+                    std::to_string(sum.field_evaluations) + " field evaluations, " +
+                    std::to_string(mesh.vertices.size()) + " vertices, " +
+                    std::to_string(mesh.triangles.size()) + " triangles";
+      *summary = std::move(sum);
+    }
+    return mesh;
+  }
+};
 }  // namespace
 
 std::string MarchingCubesOptions::validate() const {
@@ -324,340 +682,24 @@ TriangleMesh marching_cubes_batch(const BatchField& field, const std::vector<Vec
   if (!(options.voxel > 0)) throw std::invalid_argument("marching_cubes: voxel must be > 0");
   if (seeds.empty()) throw std::invalid_argument("marching_cubes: no seeds");
   if (!field) throw std::invalid_argument("marching_cubes: no field");
-  const double h = options.voxel;
-  const double band = options.band > 0 ? options.band : 2 * h;
-  const unsigned threads = options.threads;
-
-  Grid g;
-  g.h = h;
-  // Grid base: one cell below the lowest cell any seed reaches.
-  for (int d = 0; d < 3; ++d)
-    g.base[static_cast<std::size_t>(d)] = std::numeric_limits<std::int64_t>::max();
-  for (std::size_t i = 0; i < seeds.size(); ++i) {
-    if (!seeds[i].allFinite())
-      throw std::invalid_argument("marching_cubes: seed " + std::to_string(i) + " is not finite");
-    for (int d = 0; d < 3; ++d) {
-      auto& b = g.base[static_cast<std::size_t>(d)];
-      b = std::min(b, floor_index(seeds[i][d] - band, h) - 1);
-    }
-  }
-  // (block key, seed) for every block a seed's cell range (and its far corners) touches.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs;
-  pairs.reserve(seeds.size() * 2);
-  for (std::size_t i = 0; i < seeds.size(); ++i) {
-    std::int64_t lo[3], hi[3];
-    for (int d = 0; d < 3; ++d) {
-      lo[d] = (floor_index(seeds[i][d] - band, h) - g.base[static_cast<std::size_t>(d)]) / kB;
-      hi[d] = (floor_index(seeds[i][d] + band, h) + 1 - g.base[static_cast<std::size_t>(d)]) / kB;
-      if (hi[d] >= kMaxBlocksPerAxis - 1)
-        throw std::invalid_argument("marching_cubes: grid too fine for the seeds' extent");
-    }
-    for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
-      for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
-        for (std::int64_t x = lo[0]; x <= hi[0]; ++x)
-          pairs.emplace_back(pack(x, y, z), static_cast<std::uint32_t>(i));
-  }
-  std::sort(pairs.begin(), pairs.end());
-  std::vector<std::size_t> first;  // CSR: block b's seeds are pairs[first[b] .. first[b+1])
-  std::unordered_map<std::uint64_t, std::uint32_t> ids;
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    if (i > 0 && pairs[i].first == pairs[i - 1].first) continue;
-    const std::uint64_t k = pairs[i].first;
-    ids.emplace(k, static_cast<std::uint32_t>(first.size()));
-    first.push_back(i);
-    Block b;
-    b.coord = {static_cast<std::int64_t>(k & 0x1FFFFF),
-               static_cast<std::int64_t>((k >> 21) & 0x1FFFFF), static_cast<std::int64_t>(k >> 42)};
-    g.blocks.push_back(std::move(b));
-  }
-  first.push_back(pairs.size());
-  const std::size_t nb = g.blocks.size();
-  for (auto& b : g.blocks) {
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = ids.find(pack(b.coord[0] + dx, b.coord[1] + dy, b.coord[2] + dz));
-          b.nb[static_cast<std::size_t>((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1))] =
-              it == ids.end() ? kNone : it->second;
-        }
-  }
-
-  // 1. Mark the cells whose box is within `band` of a seed.
-  const double band2 = band * band;
+  BatchRun run(field, seeds, options);
+  run.place_grid();
+  run.collect_seed_blocks();
+  run.index_blocks();
+  run.each_block(4, [&run](std::size_t bi) { run.mark_cells(bi); });
   parallel_for(
-      nb,
-      [&](std::size_t b0, std::size_t b1) {
-        for (std::size_t bi = b0; bi < b1; ++bi) {
-          Block& b = g.blocks[bi];
-          for (std::size_t p = first[bi]; p < first[bi + 1]; ++p) {
-            const Vec3& s = seeds[pairs[p].second];
-            int lo[3], hi[3];
-            for (int d = 0; d < 3; ++d) {
-              const std::int64_t off =
-                  g.base[static_cast<std::size_t>(d)] + b.coord[static_cast<std::size_t>(d)] * kB;
-              lo[d] =
-                  static_cast<int>(std::max<std::int64_t>(floor_index(s[d] - band, h) - off, 0));
-              hi[d] = static_cast<int>(
-                  std::min<std::int64_t>(floor_index(s[d] + band, h) - off, kB - 1));
-            }
-            for (int z = lo[2]; z <= hi[2]; ++z)
-              for (int y = lo[1]; y <= hi[1]; ++y)
-                for (int x = lo[0]; x <= hi[0]; ++x) {
-                  const Vec3 c0 = g.corner(static_cast<std::uint32_t>(bi), x, y, z);
-                  const Vec3 c1 = g.corner(static_cast<std::uint32_t>(bi), x + 1, y + 1, z + 1);
-                  double d2 = 0;
-                  for (int d = 0; d < 3; ++d) {
-                    const double e = std::max({0.0, c0[d] - s[d], s[d] - c1[d]});
-                    d2 += e * e;
-                  }
-                  if (d2 <= band2) set_bit(&b.marked, local(x, y, z));
-                }
-          }
-        }
+      run.blocks(),
+      [&run](std::size_t b0, std::size_t b1) {
+        BatchRun::Queries scratch;
+        for (std::size_t bi = b0; bi < b1; ++bi) run.evaluate_corners(bi, &scratch);
       },
-      threads, 4);
-
-  // 2. Evaluate every corner of a marked cell once, in the block that owns it.
-  parallel_for(
-      nb,
-      [&](std::size_t b0, std::size_t b1) {
-        std::vector<Vec3> q;
-        std::vector<int> where;
-        std::vector<double> out;
-        for (std::size_t bi = b0; bi < b1; ++bi) {
-          const auto id = static_cast<std::uint32_t>(bi);
-          q.clear();
-          where.clear();
-          const auto need = needed_corners(g, id);
-          for (int z = 0; z < kB; ++z) {
-            for (std::uint64_t w = need[static_cast<std::size_t>(z)]; w != 0; w &= w - 1) {
-              const int l = 64 * z + __builtin_ctzll(w);
-              q.push_back(g.corner(id, l % kB, (l / kB) % kB, z));
-              where.push_back(l);
-            }
-          }
-          Block& b = g.blocks[bi];
-          if (q.empty()) continue;
-          out.assign(q.size(), kNaN);
-          field(q.data(), q.size(), out.data());
-          b.value.assign(kB3, kNaN);
-          for (std::size_t j = 0; j < q.size(); ++j)
-            b.value[static_cast<std::size_t>(where[j])] = out[j];
-          b.evaluations = q.size();
-        }
-      },
-      threads, 1);
-
-  auto gather = [&](std::uint32_t id, int x, int y, int z, double* v) {
-    bool defined = true;
-    for (int c = 0; c < 8; ++c) {
-      v[c] = g.value(id, x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
-      defined = defined && !std::isnan(v[c]);
-    }
-    return defined;
-  };
-  auto signs_of = [](const double* v) {
-    unsigned s = 0;
-    for (int c = 0; c < 8; ++c)
-      if (v[c] >= 0) s |= 1u << c;
-    return s;
-  };
-
-  // 3. Active cells: marked, every corner defined, and a sign change.
-  parallel_for(
-      nb,
-      [&](std::size_t b0, std::size_t b1) {
-        double v[8];
-        for (std::size_t bi = b0; bi < b1; ++bi) {
-          const auto id = static_cast<std::uint32_t>(bi);
-          Block& b = g.blocks[bi];
-          for (int l = 0; l < kB3; ++l) {
-            if (!bit(b.marked, l)) continue;
-            ++b.visited;
-            const int x = l % kB, y = (l / kB) % kB, z = l / (kB * kB);
-            if (!gather(id, x, y, z, v)) {
-              ++b.undefined;
-              continue;
-            }
-            const unsigned s = signs_of(v);
-            if (s == 0 || s == 255) continue;
-            ++b.with_surface;
-            set_bit(&b.active, l);
-          }
-        }
-      },
-      threads, 4);
-
-  // 4. One vertex per cut grid edge of an active cell, in the block owning the edge's
-  // lower corner.
-  parallel_for(
-      nb,
-      [&](std::size_t b0, std::size_t b1) {
-        for (std::size_t bi = b0; bi < b1; ++bi) {
-          const auto id = static_cast<std::uint32_t>(bi);
-          Block& b = g.blocks[bi];
-          if (b.value.empty()) continue;
-          b.vid.assign(3 * kB3, kNone);
-          for (int l = 0; l < kB3; ++l) {
-            const double f0 = b.value[static_cast<std::size_t>(l)];
-            if (std::isnan(f0)) continue;
-            const int p[3] = {l % kB, (l / kB) % kB, l / (kB * kB)};
-            for (int a = 0; a < 3; ++a) {
-              int q[3] = {p[0], p[1], p[2]};
-              ++q[a];
-              const double f1 = g.value(id, q[0], q[1], q[2]);
-              if (std::isnan(f1) || (f0 >= 0) == (f1 >= 0)) continue;
-              const int u = (a + 1) % 3, w = (a + 2) % 3;
-              bool used = false;
-              for (int k = 0; k < 4 && !used; ++k) {
-                int c[3] = {p[0], p[1], p[2]};
-                c[u] -= k & 1;
-                c[w] -= (k >> 1) & 1;
-                used = g.active(id, c[0], c[1], c[2]);
-              }
-              if (!used) continue;
-              const double t =
-                  std::clamp(f0 / (f0 - f1), kMinT, 1 - kMinT);  // linear interpolation
-              Vec3 x = g.corner(id, p[0], p[1], p[2]);
-              x[a] += t * h;
-              b.vid[static_cast<std::size_t>(3 * l + a)] =
-                  static_cast<std::uint32_t>(b.vertices.size());
-              b.vertices.push_back(x);
-            }
-          }
-        }
-      },
-      threads, 4);
-  std::size_t vertex_total = 0;
-  for (auto& b : g.blocks) {
-    b.vertex_base = static_cast<std::uint32_t>(vertex_total);
-    vertex_total += b.vertices.size();
-    if (vertex_total >= kCentreFlag)
-      throw std::invalid_argument("marching_cubes: more than 2^31 - 1 vertices");
-  }
-
-  // 5. Triangles of the active cells from the table.
-  parallel_for(
-      nb,
-      [&](std::size_t b0, std::size_t b1) {
-        double v[8];
-        for (std::size_t bi = b0; bi < b1; ++bi) {
-          const auto id = static_cast<std::uint32_t>(bi);
-          Block& b = g.blocks[bi];
-          for (int l = 0; l < kB3; ++l) {
-            if (!bit(b.active, l)) continue;
-            const int x = l % kB, y = (l / kB) % kB, z = l / (kB * kB);
-            gather(id, x, y, z, v);
-            const unsigned s = signs_of(v);
-            unsigned join = 0;
-            for (int f = 0; f < 6; ++f) {
-              if (!mc_detail::face_ambiguous(s, f)) continue;
-              // Asymptotic decider on the face's corners in the canonical in-face order
-              // (identical for both cells sharing the face).
-              const int a = f / 2, u = (a + 1) % 3, w = (a + 2) % 3, base = (f & 1) << a;
-              const double f00 = v[base], f10 = v[base | (1 << u)],
-                           f11 = v[base | (1 << u) | (1 << w)], f01 = v[base | (1 << w)];
-              const double num = f00 * f11 - f10 * f01;
-              const bool join_pos = f00 >= 0 ? num >= 0 : num <= 0;  // saddle value >= 0
-              if (join_pos) join |= 1u << f;
-            }
-            const auto& poly = mc_detail::cell_polygons(s, join);
-            auto edge_vertex = [&](int e, const Vec3** where) {
-              const int a = e / 4, u = (a + 1) % 3, w = (a + 2) % 3;
-              int c[3] = {x, y, z};
-              c[u] += e & 1;
-              c[w] += (e >> 1) & 1;
-              const auto [owner, ol] = g.resolve(id, c[0], c[1], c[2]);
-              const Block& ob = g.blocks[owner];
-              const std::uint32_t lv = ob.vid[static_cast<std::size_t>(3 * ol + a)];
-              if (where) *where = &ob.vertices[lv];
-              return ob.vertex_base + lv;
-            };
-            std::uint32_t centre[4] = {};
-            if (poly.centre_loops) {
-              std::size_t at = 0;
-              for (int l = 0; l < poly.loop_count; ++l) {
-                const int n = poly.loop_length[static_cast<std::size_t>(l)];
-                if ((poly.centre_loops >> l) & 1u) {
-                  Vec3 sum = Vec3::Zero();
-                  for (int i = 0; i < n; ++i) {
-                    const Vec3* p = nullptr;
-                    edge_vertex(poly.loop_edges[at + static_cast<std::size_t>(i)], &p);
-                    sum += *p;
-                  }
-                  centre[l] = kCentreFlag | static_cast<std::uint32_t>(b.centres.size());
-                  b.centres.push_back(sum / n);
-                }
-                at += static_cast<std::size_t>(n);
-              }
-            }
-            for (int t = 0; t < poly.triangle_count; ++t) {
-              std::array<std::uint32_t, 3> tri{};
-              for (int k = 0; k < 3; ++k) {
-                const int e =
-                    poly.triangles[static_cast<std::size_t>(t)][static_cast<std::size_t>(k)];
-                tri[static_cast<std::size_t>(k)] =
-                    e < 12 ? edge_vertex(e, nullptr) : centre[e - 12];
-              }
-              b.triangles.push_back(tri);
-            }
-          }
-        }
-      },
-      threads, 4);
-  // Centre vertices follow the edge vertices, block by block.
-  std::size_t centre_total = 0;
-  for (auto& b : g.blocks) {
-    b.centre_base = static_cast<std::uint32_t>(vertex_total + centre_total);
-    centre_total += b.centres.size();
-    if (vertex_total + centre_total >= kCentreFlag)
-      throw std::invalid_argument("marching_cubes: more than 2^31 - 1 vertices");
-  }
-  if (centre_total > 0) {
-    parallel_for(
-        nb,
-        [&](std::size_t b0, std::size_t b1) {
-          for (std::size_t bi = b0; bi < b1; ++bi) {
-            Block& b = g.blocks[bi];
-            if (b.centres.empty()) continue;
-            for (auto& t : b.triangles)
-              for (auto& v : t)
-                if (v & kCentreFlag) v = b.centre_base + (v & ~kCentreFlag);
-          }
-        },
-        threads, 16);
-  }
-
-  TriangleMesh mesh;
-  mesh.vertices.reserve(vertex_total + centre_total);
-  MarchingCubesSummary sum;
-  for (auto& b : g.blocks)
-    mesh.vertices.insert(mesh.vertices.end(), b.vertices.begin(), b.vertices.end());
-  for (auto& b : g.blocks)
-    mesh.vertices.insert(mesh.vertices.end(), b.centres.begin(), b.centres.end());
-  for (auto& b : g.blocks) {
-    mesh.triangles.insert(mesh.triangles.end(), b.triangles.begin(), b.triangles.end());
-    sum.cells_visited += b.visited;
-    sum.cells_with_surface += b.with_surface;
-    sum.cells_undefined += b.undefined;
-    sum.field_evaluations += b.evaluations;
-    sum.centre_vertices += b.centres.size();
-  }
-  if (summary) {
-    sum.blocks = nb;
-    sum.voxel = h;
-    sum.band = band;
-    sum.message = "marching cubes: voxel " + std::to_string(h) + " m, band " +
-                  std::to_string(band) + " m, " + std::to_string(sum.cells_visited) +
-                  " cells visited in " + std::to_string(nb) + " blocks, " +
-                  std::to_string(sum.cells_with_surface) + " with surface, " +
-                  std::to_string(sum.cells_undefined) + " undefined, " +
-                  std::to_string(sum.field_evaluations) + " field evaluations, " +
-                  std::to_string(mesh.vertices.size()) + " vertices, " +
-                  std::to_string(mesh.triangles.size()) + " triangles";
-    *summary = std::move(sum);
-  }
-  return mesh;
+      run.threads, 1);
+  run.each_block(4, [&run](std::size_t bi) { run.find_active_cells(bi); });
+  run.each_block(4, [&run](std::size_t bi) { run.place_vertices(bi); });
+  run.number_vertices();
+  run.each_block(4, [&run](std::size_t bi) { run.triangulate(bi); });
+  run.number_centres();
+  return run.assemble(summary);
 }
 
 TriangleMesh marching_cubes(const std::function<std::optional<double>(const Vec3&)>& field,

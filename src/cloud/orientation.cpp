@@ -146,122 +146,130 @@ OrientSummary orient_normals(const std::vector<Vec3>& centres, std::vector<Vec3>
   return orient_normals(centres, normals, viewpoints, options, &g);
 }
 
-OrientSummary orient_normals(const std::vector<Vec3>& centres, std::vector<Vec3>* normals,
-                             const std::vector<Vec3>& viewpoints, const OrientOptions& options,
-                             const NeighbourGraph* graph) {
-  check_sizes(centres, normals, viewpoints, options);
-  OrientSummary sum;
-  const std::size_t n = centres.size();
+namespace {
+
+/// Eq. (2.2): each normal turned towards its viewpoint (OrientMode::kViewpoint).
+void orient_towards_viewpoints(const std::vector<Vec3>& centres, std::vector<Vec3>* normals,
+                               const std::vector<Vec3>& viewpoints, OrientSummary* sum) {
   auto& nor = *normals;
-  auto view = [&](std::size_t i) -> const Vec3& {
-    return viewpoints.size() == 1 ? viewpoints[0] : viewpoints[i];
-  };
-  if (options.mode == OrientMode::kNone || n == 0) return sum;
-
-  if (options.mode == OrientMode::kViewpoint) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const Vec3& v = view(i);
-      if (!v.allFinite()) continue;
-      ++sum.seeded_by_viewpoint;
-      if (nor[i].dot(v - centres[i]) < 0) {  // eq. (2.2)
-        nor[i] = -nor[i];
-        ++sum.flipped;
-      }
+  for (std::size_t i = 0; i < centres.size(); ++i) {
+    const Vec3& v = viewpoints.size() == 1 ? viewpoints[0] : viewpoints[i];
+    if (!v.allFinite()) continue;
+    ++sum->seeded_by_viewpoint;
+    if (nor[i].dot(v - centres[i]) < 0) {  // eq. (2.2)
+      nor[i] = -nor[i];
+      ++sum->flipped;
     }
-    return sum;
   }
+}
 
-  bool use_views = options.mode == OrientMode::kMstViewpoints;
-  if (use_views && viewpoints.empty()) {
-    use_views = false;
-    sum.message = "no viewpoints: oriented by MST with Hoppe's +z seeds";
-  }
-  if (graph == nullptr) throw std::invalid_argument("orient_normals: no neighbour graph");
-  const NeighbourGraph& g = *graph;
-  if (g.size() != n || g.indices.size() < n * g.k)
-    throw std::invalid_argument("orient_normals: neighbour graph does not match the centres");
-  const std::size_t K = g.k;
+/// Orientation along a minimum spanning forest of the Riemannian graph (sec. 2.3.3), with
+/// the viewpoints as pseudo-nodes joined in one root (eq. 2.3) when use_views.
+struct MstOrientation {
+  const std::vector<Vec3>& centres;
+  std::vector<Vec3>& nor;
+  const std::vector<Vec3>& viewpoints;
+  const OrientOptions& options;
+  const NeighbourGraph& g;
+  const bool use_views;
+  OrientSummary& sum;
+  const std::size_t n = centres.size(), K = g.k;
   const std::size_t slots = n * K + (use_views ? n : 0);
-  if (slots >= kNoNode || n + 1 >= kNoNode)
-    throw std::invalid_argument("orient_normals: too many points or neighbours");
+  const std::uint32_t root = static_cast<std::uint32_t>(n);  // all viewpoints, zero-cost
+  std::vector<float> cost;                                   // per slot; -1 = no edge
+  UnionFind uf{n + 1};
+  std::vector<std::uint32_t> ea, eb;       // the forest's edges
+  std::vector<std::uint32_t> offset, adj;  // its adjacency (CSR)
+  std::vector<std::uint8_t> seen, flipped;
+  std::vector<std::uint32_t> queue;
+
+  MstOrientation(const std::vector<Vec3>& c, std::vector<Vec3>& nr, const std::vector<Vec3>& v,
+                 const OrientOptions& o, const NeighbourGraph& graph, bool views, OrientSummary& s)
+      : centres(c), nor(nr), viewpoints(v), options(o), g(graph), use_views(views), sum(s) {}
+
+  const Vec3& view(std::size_t i) const {
+    return viewpoints.size() == 1 ? viewpoints[0] : viewpoints[i];
+  }
 
   // Edge costs per slot: (i, c) for point i's c-th neighbour, n*K + i for i's viewpoint.
   // Each undirected point edge is kept once (from its smaller end when mutual). -1 = none.
-  std::vector<float> cost(slots, -1.0f);
-  parallel_for(
-      n,
-      [&](std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i) {
-          const std::uint32_t* nb = g.neighbours(i);
-          for (std::uint32_t c = 0; c < g.count[i]; ++c) {
-            const std::uint32_t j = nb[c];
-            if (j == i || j >= n) continue;
-            if (j < i && contains(g, j, static_cast<std::uint32_t>(i))) continue;
-            cost[i * K + c] = static_cast<float>(
-                use_views ? riemannian_edge_cost(centres[i], nor[i], centres[j], nor[j], options,
-                                                 &view(i), &view(j))
-                          : riemannian_edge_cost(centres[i], nor[i], centres[j], nor[j], options));
+  void edge_costs() {
+    cost.assign(slots, -1.0f);
+    parallel_for(
+        n,
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t i = b; i < e; ++i) {
+            const std::uint32_t* nb = g.neighbours(i);
+            for (std::uint32_t c = 0; c < g.count[i]; ++c) {
+              const std::uint32_t j = nb[c];
+              if (j == i || j >= n) continue;
+              if (j < i && contains(g, j, static_cast<std::uint32_t>(i))) continue;
+              cost[i * K + c] = static_cast<float>(
+                  use_views
+                      ? riemannian_edge_cost(centres[i], nor[i], centres[j], nor[j], options,
+                                             &view(i), &view(j))
+                      : riemannian_edge_cost(centres[i], nor[i], centres[j], nor[j], options));
+            }
+            if (use_views)
+              cost[n * K + i] = static_cast<float>(
+                  viewpoint_edge_cost(centres[i], nor[i], view(i), options.viewpoint_weight));
           }
-          if (use_views)
-            cost[n * K + i] = static_cast<float>(
-                viewpoint_edge_cost(centres[i], nor[i], view(i), options.viewpoint_weight));
-        }
-      },
-      options.threads, 2048);
+        },
+        options.threads, 2048);
+  }
 
-  std::vector<std::uint64_t> items;
-  items.reserve(slots);
-  for (std::size_t s = 0; s < slots; ++s)
-    if (cost[s] >= 0) items.push_back((std::uint64_t{float_key(cost[s])} << 32) | s);
-  radix_sort_by_high(&items);
-
-  // Kruskal (app. C gives Prim; both give a minimum spanning forest). Node n is the root
-  // standing for all viewpoints joined by zero-cost edges.
-  const auto root = static_cast<std::uint32_t>(n);
-  UnionFind uf(n + 1);
-  std::vector<std::uint32_t> ea, eb;
-  ea.reserve(n);
-  eb.reserve(n);
-  for (const std::uint64_t it : items) {
-    const std::size_t s = static_cast<std::uint32_t>(it);
-    std::uint32_t a, b;
-    if (s < n * K) {
-      a = static_cast<std::uint32_t>(s / K);
-      b = g.indices[s];
-    } else {
-      a = static_cast<std::uint32_t>(s - n * K);
-      b = root;
+  // Kruskal (app. C gives Prim; both give a minimum spanning forest).
+  void spanning_forest() {
+    std::vector<std::uint64_t> items;
+    items.reserve(slots);
+    for (std::size_t s = 0; s < slots; ++s)
+      if (cost[s] >= 0) items.push_back((std::uint64_t{float_key(cost[s])} << 32) | s);
+    radix_sort_by_high(&items);
+    ea.reserve(n);
+    eb.reserve(n);
+    for (const std::uint64_t it : items) {
+      const std::size_t s = static_cast<std::uint32_t>(it);
+      std::uint32_t a, b;
+      if (s < n * K) {
+        a = static_cast<std::uint32_t>(s / K);
+        b = g.indices[s];
+      } else {
+        a = static_cast<std::uint32_t>(s - n * K);
+        b = root;
+      }
+      if (!uf.unite(a, b)) continue;
+      ea.push_back(a);
+      eb.push_back(b);
+      sum.tree_cost += cost[s];
+      if (ea.size() == n) break;  // spanning tree of n + 1 nodes complete
     }
-    if (!uf.unite(a, b)) continue;
-    ea.push_back(a);
-    eb.push_back(b);
-    sum.tree_cost += cost[s];
-    if (ea.size() == n) break;  // spanning tree of n + 1 nodes complete
   }
 
-  // Tree adjacency (CSR) and a breadth-first walk from each seed.
-  std::vector<std::uint32_t> offset(n + 2, 0);
-  for (std::size_t e = 0; e < ea.size(); ++e) {
-    ++offset[ea[e] + 1];
-    ++offset[eb[e] + 1];
-  }
-  for (std::size_t v = 0; v <= n; ++v) offset[v + 1] += offset[v];
-  std::vector<std::uint32_t> adj(offset[n + 1]);
-  {
+  void tree_adjacency() {
+    offset.assign(n + 2, 0);
+    for (std::size_t e = 0; e < ea.size(); ++e) {
+      ++offset[ea[e] + 1];
+      ++offset[eb[e] + 1];
+    }
+    for (std::size_t v = 0; v <= n; ++v) offset[v + 1] += offset[v];
+    adj.resize(offset[n + 1]);
     std::vector<std::uint32_t> fill(offset.begin(), offset.end() - 1);
     for (std::size_t e = 0; e < ea.size(); ++e) {
       adj[fill[ea[e]]++] = eb[e];
       adj[fill[eb[e]]++] = ea[e];
     }
+    seen.assign(n + 1, 0);
+    flipped.assign(n, 0);
+    queue.resize(n + 1);
   }
-  std::vector<std::uint8_t> seen(n + 1, 0);
-  std::vector<std::uint8_t> flipped(n, 0);
-  std::vector<std::uint32_t> queue(n + 1);
-  auto flip = [&](std::uint32_t v) {
+
+  void flip(std::uint32_t v) {
     nor[v] = -nor[v];
     flipped[v] ^= 1;
-  };
-  auto walk = [&](std::uint32_t seed) {
+  }
+
+  /// Breadth-first from `seed`, each normal turned like its parent's.
+  void walk(std::uint32_t seed) {
     std::size_t head = 0, tail = 0;
     queue[tail++] = seed;
     seen[seed] = 1;
@@ -280,26 +288,62 @@ OrientSummary orient_normals(const std::vector<Vec3>& centres, std::vector<Vec3>
         }
       }
     }
-  };
-  if (offset[root + 1] > offset[root]) {
-    walk(root);
-    ++sum.components;
   }
-  // Hoppe's seed for every other tree: its point of largest z, normal turned to +z.
-  std::vector<std::uint32_t> best(n + 1, kNoNode);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    if (seen[i]) continue;
-    const std::uint32_t r = uf.find(i);
-    if (best[r] == kNoNode || centres[i].z() > centres[best[r]].z()) best[r] = i;
+
+  /// The viewpoints' tree from the root; every other tree from Hoppe's seed, its point of
+  /// largest z, normal turned to +z.
+  void walk_forest() {
+    if (offset[root + 1] > offset[root]) {
+      walk(root);
+      ++sum.components;
+    }
+    std::vector<std::uint32_t> best(n + 1, kNoNode);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      if (seen[i]) continue;
+      const std::uint32_t r = uf.find(i);
+      if (best[r] == kNoNode || centres[i].z() > centres[best[r]].z()) best[r] = i;
+    }
+    for (std::uint32_t i = 0; i < n; ++i) {
+      if (seen[i] || best[uf.find(i)] != i) continue;
+      if (nor[i].z() < 0) flip(i);
+      walk(i);
+      ++sum.components;
+      ++sum.seeded_arbitrarily;
+    }
+    for (std::size_t i = 0; i < n; ++i) sum.flipped += flipped[i];
   }
-  for (std::uint32_t i = 0; i < n; ++i) {
-    if (seen[i] || best[uf.find(i)] != i) continue;
-    if (nor[i].z() < 0) flip(i);
-    walk(i);
-    ++sum.components;
-    ++sum.seeded_arbitrarily;
+};
+
+}  // namespace
+
+OrientSummary orient_normals(const std::vector<Vec3>& centres, std::vector<Vec3>* normals,
+                             const std::vector<Vec3>& viewpoints, const OrientOptions& options,
+                             const NeighbourGraph* graph) {
+  check_sizes(centres, normals, viewpoints, options);
+  OrientSummary sum;
+  const std::size_t n = centres.size();
+  if (options.mode == OrientMode::kNone || n == 0) return sum;
+  if (options.mode == OrientMode::kViewpoint) {
+    orient_towards_viewpoints(centres, normals, viewpoints, &sum);
+    return sum;
   }
-  for (std::size_t i = 0; i < n; ++i) sum.flipped += flipped[i];
+  bool use_views = options.mode == OrientMode::kMstViewpoints;
+  if (use_views && viewpoints.empty()) {
+    use_views = false;
+    sum.message = "no viewpoints: oriented by MST with Hoppe's +z seeds";
+  }
+  if (graph == nullptr) throw std::invalid_argument("orient_normals: no neighbour graph");
+  const NeighbourGraph& g = *graph;
+  if (g.size() != n || g.indices.size() < n * g.k)
+    throw std::invalid_argument("orient_normals: neighbour graph does not match the centres");
+  const std::size_t slots = n * g.k + (use_views ? n : 0);
+  if (slots >= kNoNode || n + 1 >= kNoNode)
+    throw std::invalid_argument("orient_normals: too many points or neighbours");
+  MstOrientation mst(centres, *normals, viewpoints, options, g, use_views, sum);
+  mst.edge_costs();
+  mst.spanning_forest();
+  mst.tree_adjacency();
+  mst.walk_forest();
   return sum;
 }
 

@@ -38,6 +38,12 @@ std::vector<Method> all_methods() {
           Method::kLic,      Method::kPlic, Method::kMrf1, Method::kMrf2};
 }
 
+std::string DensifyParams::validate() const {
+  if (auto m = mrf1.validate(); !m.empty()) return "mrf1." + m;
+  if (auto m = mrf2.validate(); !m.empty()) return "mrf2." + m;
+  return {};
+}
+
 DensifyResult densify(Method method, const Image& image, const MeasuredNodes& nodes,
                       const DensifyParams& p, const PinholeCamera* camera) {
   if (image.width != nodes.width || image.height != nodes.height)
@@ -70,16 +76,13 @@ DensifyResult densify(Method method, const Image& image, const MeasuredNodes& no
     case Method::kMrf1: {
       MrfOptions o = p.mrf1;
       o.lambda_2nd = 0;
-      o.threads = p.threads;
-      auto m = solve_mrf(image, nodes, o, camera);
+      auto m = solve_mrf(image, nodes, o, camera, p.threads);
       r.range = std::move(m.range);
       r.solver = m.summary;
       break;
     }
     case Method::kMrf2: {
-      MrfOptions o = p.mrf2;
-      o.threads = p.threads;
-      auto m = solve_mrf(image, nodes, o, camera);
+      auto m = solve_mrf(image, nodes, p.mrf2, camera, p.threads);
       r.range = std::move(m.range);
       r.solver = m.summary;
       break;

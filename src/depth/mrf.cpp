@@ -430,7 +430,8 @@ double residual_norm(const BandMatrix& A, const std::vector<double>& x, unsigned
 }
 
 Problem make_problem(const Image& image, const MeasuredNodes& nodes, const MrfOptions& o,
-                     const PinholeCamera* camera, const std::vector<double>& confidence) {
+                     const PinholeCamera* camera, const std::vector<double>& confidence,
+                     unsigned threads) {
   Problem P;
   P.w = image.width;
   P.h = image.height;
@@ -453,7 +454,7 @@ Problem make_problem(const Image& image, const MeasuredNodes& nodes, const MrfOp
     P.data_weight[i] = o.lambda_data * s * s;
     P.data_value[i] = nodes.range[k];
   }
-  const Image nr = nearest_range(nodes, o.threads);
+  const Image nr = nearest_range(nodes, threads);
   P.anchor.assign(nr.data.begin(), nr.data.end());
   if (camera != nullptr) {
     P.projective = true;
@@ -542,17 +543,17 @@ std::vector<double> sensor_model_confidence(const Image& image, const MeasuredNo
 }
 
 MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOptions& o,
-                    const PinholeCamera* camera) {
+                    const PinholeCamera* camera, unsigned threads) {
   check_inputs(image, nodes, o, camera);
   MrfResult out;
   MrfSummary& sum = out.summary;
   auto t0 = Clock::now();
   const auto confidence = sensor_model_confidence(image, nodes, o);
-  const Problem P = make_problem(image, nodes, o, camera, confidence);
+  const Problem P = make_problem(image, nodes, o, camera, confidence, threads);
   SecondOrderRows rows;
   BandMatrix A;
-  build_second_order(P, nullptr, &rows, o.threads);  // affine coefficients first
-  assemble(P, rows, o, &A, o.threads);
+  build_second_order(P, nullptr, &rows, threads);  // affine coefficients first
+  assemble(P, rows, o, &A, threads);
   sum.seconds_assemble += since(t0);
   sum.unknowns = P.n;
   {
@@ -586,14 +587,14 @@ MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOpt
         bands[b] = A.band[b].data();
       }
       detail::StencilMgOptions so;
-      so.threads = o.threads;
+      so.threads = threads;
       detail::StencilMultigrid mg;
       mg.setup(P.w, P.h, offsets, bands, P.wx.data(), P.wy.data(), so);
       sum.multigrid_levels = mg.levels();
       // Hierarchy + the five CG vectors (x, r, z, p, q, padded).
       smg_bytes =
           std::max(smg_bytes, mg.memory_bytes() + 5 * (P.n + 2 * mg.fine_pad()) * sizeof(double));
-      const detail::BandOperator op{P.w, P.h, offsets, bands, o.threads};
+      const detail::BandOperator op{P.w, P.h, offsets, bands, threads};
       detail::RegionDeflation defl;
       if (o.mg_deflation > 0) {
         detail::DeflationOptions dop;
@@ -640,7 +641,7 @@ MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOpt
     } else if (use_cg) {
       const auto ts = Clock::now();
       double rel = 0;
-      sum.cg_iterations += solve_cg(A, &x, o, &rel, o.threads);
+      sum.cg_iterations += solve_cg(A, &x, o, &rel, threads);
       sum.seconds_solve += since(ts);
       if (!(rel <= o.cg_tolerance)) {
         all_ok = false;
@@ -658,8 +659,8 @@ MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOpt
     for (int it = 0; it < o.max_projective_iterations; ++it) {
       const std::vector<double> prev = x;
       t0 = Clock::now();
-      build_second_order(P, &prev, &rows, o.threads);  // eqs. (5.36)-(5.41) at r_{m-1}
-      assemble(P, rows, o, &A, o.threads);             // A_{m-1}, eq. (5.43)
+      build_second_order(P, &prev, &rows, threads);  // eqs. (5.36)-(5.41) at r_{m-1}
+      assemble(P, rows, o, &A, threads);             // A_{m-1}, eq. (5.43)
       sum.seconds_assemble += since(t0);
       solve();  // eq. (5.42)
       if (!all_ok) break;
@@ -670,7 +671,7 @@ MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOpt
       if (change < o.projective_tolerance) break;
     }
   }
-  sum.residual = residual_norm(A, x, o.threads);
+  sum.residual = residual_norm(A, x, threads);
   sum.converged = all_ok;
   sum.memory_bytes = sum.nonzeros * (sizeof(double)) + factor_nnz * sizeof(double) +
                      (use_cg ? 5 * P.n * sizeof(double) : 0) +
@@ -688,7 +689,7 @@ double mrf_energy(const Image& image, const MeasuredNodes& nodes, const MrfOptio
   if (range.width != image.width || range.height != image.height || range.channels != 1)
     throw std::invalid_argument("mrf_energy: range image size");
   const auto confidence = sensor_model_confidence(image, nodes, o);
-  const Problem P = make_problem(image, nodes, o, nullptr, confidence);
+  const Problem P = make_problem(image, nodes, o, nullptr, confidence, 0);
   SecondOrderRows rows;
   build_second_order(P, nullptr, &rows, 1);
   auto r = [&](std::size_t i) { return static_cast<double>(range.data[i]); };

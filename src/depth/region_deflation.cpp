@@ -32,6 +32,63 @@ struct UnionFind {
   }
 };
 
+// One pass: regions too small to hold the basis join the neighbour across their strongest
+// edge. False when no region was merged.
+bool merge_small_regions(UnionFind& uf, int w, int h, const float* wx, const float* wy,
+                         std::size_t min_size) {
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  std::vector<std::uint32_t> size(n, 0);
+  for (std::size_t p = 0; p < n; ++p) ++size[uf.find(static_cast<int>(p))];
+  std::vector<float> best_w(n, -1.0f);
+  std::vector<int> best_to(n, -1);
+  auto consider = [&](std::size_t p, std::size_t q, float wgt) {
+    const int a = uf.find(static_cast<int>(p)), b = uf.find(static_cast<int>(q));
+    if (a == b) return;
+    if (size[a] < min_size && wgt > best_w[a]) {
+      best_w[a] = wgt;
+      best_to[a] = b;
+    }
+    if (size[b] < min_size && wgt > best_w[b]) {
+      best_w[b] = wgt;
+      best_to[b] = a;
+    }
+  };
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * w + x;
+      if (x + 1 < w) consider(p, p + 1, wx[p]);
+      if (y + 1 < h) consider(p, p + w, wy[p]);
+    }
+  bool any = false;
+  for (std::size_t a = 0; a < n; ++a)
+    if (best_to[a] >= 0) {
+      uf.unite(static_cast<int>(a), best_to[a]);
+      any = true;
+    }
+  return any;
+}
+
+// Regions: union-find over the edges the colours leave (nearly) intact; regions too small to
+// hold the basis then join a neighbour (a few passes), so textured areas do not make one
+// column per pixel. Returns each pixel's region (its root).
+std::vector<int> colour_regions(int w, int h, const float* wx, const float* wy,
+                                const DeflationOptions& o) {
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  UnionFind uf(n);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * w + x;
+      if (x + 1 < w && wx[p] > o.threshold) uf.unite(static_cast<int>(p), static_cast<int>(p + 1));
+      if (y + 1 < h && wy[p] > o.threshold) uf.unite(static_cast<int>(p), static_cast<int>(p + w));
+    }
+  const std::size_t min_size = static_cast<std::size_t>(std::max(4, 2 * o.basis));
+  for (int pass = 0; pass < 3; ++pass)
+    if (!merge_small_regions(uf, w, h, wx, wy, min_size)) break;
+  std::vector<int> region(n);
+  for (std::size_t p = 0; p < n; ++p) region[p] = uf.find(static_cast<int>(p));
+  return region;
+}
+
 }  // namespace
 
 void RegionDeflation::basis_at(const Tile& T, int x, int y, double* z) const {
@@ -53,68 +110,43 @@ void RegionDeflation::setup(const BandOperator& A, const float* wx, const float*
   h_ = A.h;
   nmono_ = o.basis;
   const std::size_t n = static_cast<std::size_t>(w_) * h_;
-  // Regions: union-find over the edges the colours leave (nearly) intact.
-  UnionFind uf(n);
+  assign_tiles(colour_regions(w_, h_, wx, wy, o), o.tile);
+  build_tile_bases(o.tile);
+  fill_basis_values();
+  const Eigen::SparseMatrix<double> e = coarse_matrix(A);
+  e_.compute(e);
+  if (e_.info() != Eigen::Success)
+    throw std::runtime_error("RegionDeflation: Z^T A Z could not be factorised");
+  factor_nnz_ = static_cast<std::size_t>(e_.matrixL().nestedExpression().nonZeros());
+  const int m = static_cast<int>(columns_);
+  c_.resize(m);
+  d_.resize(m);
+  threads_ = std::max(1u, cloud::thread_count(A.threads));
+  if (n < 20000) threads_ = 1;
+  part_.assign(threads_, Eigen::VectorXd::Zero(m));
+}
+
+// Tiles: (region, tile cell) pairs.
+void RegionDeflation::assign_tiles(const std::vector<int>& region, int tile) {
+  const std::size_t n = static_cast<std::size_t>(w_) * h_;
+  const int tw = (w_ + tile - 1) / tile;
+  tile_of_.assign(n, 0);
+  tiles_.clear();
+  std::unordered_map<std::uint64_t, int> id;
+  id.reserve(n / 64 + 16);
   for (int y = 0; y < h_; ++y)
     for (int x = 0; x < w_; ++x) {
       const std::size_t p = static_cast<std::size_t>(y) * w_ + x;
-      if (x + 1 < w_ && wx[p] > o.threshold) uf.unite(static_cast<int>(p), static_cast<int>(p + 1));
-      if (y + 1 < h_ && wy[p] > o.threshold)
-        uf.unite(static_cast<int>(p), static_cast<int>(p + w_));
+      const std::uint64_t cell = static_cast<std::uint64_t>(y / tile) * tw + x / tile;
+      const std::uint64_t key = static_cast<std::uint64_t>(region[p]) * (n + 1) + cell;
+      auto [it, fresh] = id.emplace(key, static_cast<int>(tiles_.size()));
+      if (fresh) tiles_.emplace_back();
+      tile_of_[p] = it->second;
     }
-  // Regions too small to hold the basis join the neighbour across their strongest edge (a
-  // few passes), so textured areas do not make one column per pixel.
-  const std::size_t min_size = static_cast<std::size_t>(std::max(4, 2 * o.basis));
-  for (int pass = 0; pass < 3; ++pass) {
-    std::vector<std::uint32_t> size(n, 0);
-    for (std::size_t p = 0; p < n; ++p) ++size[uf.find(static_cast<int>(p))];
-    std::vector<float> best_w(n, -1.0f);
-    std::vector<int> best_to(n, -1);
-    bool any = false;
-    auto consider = [&](std::size_t p, std::size_t q, float wgt) {
-      const int a = uf.find(static_cast<int>(p)), b = uf.find(static_cast<int>(q));
-      if (a == b) return;
-      if (size[a] < min_size && wgt > best_w[a]) {
-        best_w[a] = wgt;
-        best_to[a] = b;
-      }
-      if (size[b] < min_size && wgt > best_w[b]) {
-        best_w[b] = wgt;
-        best_to[b] = a;
-      }
-    };
-    for (int y = 0; y < h_; ++y)
-      for (int x = 0; x < w_; ++x) {
-        const std::size_t p = static_cast<std::size_t>(y) * w_ + x;
-        if (x + 1 < w_) consider(p, p + 1, wx[p]);
-        if (y + 1 < h_) consider(p, p + w_, wy[p]);
-      }
-    for (std::size_t a = 0; a < n; ++a)
-      if (best_to[a] >= 0) {
-        uf.unite(static_cast<int>(a), best_to[a]);
-        any = true;
-      }
-    if (!any) break;
-  }
-  // Tiles: (region, tile cell) pairs.
-  const int tw = (w_ + o.tile - 1) / o.tile;
-  tile_of_.assign(n, 0);
-  tiles_.clear();
-  {
-    std::unordered_map<std::uint64_t, int> id;
-    id.reserve(n / 64 + 16);
-    for (int y = 0; y < h_; ++y)
-      for (int x = 0; x < w_; ++x) {
-        const std::size_t p = static_cast<std::size_t>(y) * w_ + x;
-        const std::uint64_t cell = static_cast<std::uint64_t>(y / o.tile) * tw + x / o.tile;
-        const std::uint64_t key =
-            static_cast<std::uint64_t>(uf.find(static_cast<int>(p))) * (n + 1) + cell;
-        auto [it, fresh] = id.emplace(key, static_cast<int>(tiles_.size()));
-        if (fresh) tiles_.emplace_back();
-        tile_of_[p] = it->second;
-      }
-  }
-  // Per tile: centroid, then an orthonormal basis of the monomials on its pixels.
+}
+
+// Per tile: centroid, then an orthonormal basis of the monomials on its pixels.
+void RegionDeflation::build_tile_bases(int tile) {
   const std::size_t nt = tiles_.size();
   std::vector<double> cnt(nt, 0);
   for (int y = 0; y < h_; ++y)
@@ -127,7 +159,7 @@ void RegionDeflation::setup(const BandOperator& A, const float* wx, const float*
   for (std::size_t t = 0; t < nt; ++t) {
     tiles_[t].cx /= cnt[t];
     tiles_[t].cy /= cnt[t];
-    tiles_[t].s = 0.5 * o.tile;
+    tiles_[t].s = 0.5 * tile;
   }
   std::vector<Eigen::Matrix<double, 6, 6>> gram(nt, Eigen::Matrix<double, 6, 6>::Zero());
   for (int y = 0; y < h_; ++y)
@@ -157,7 +189,11 @@ void RegionDeflation::setup(const BandOperator& A, const float* wx, const float*
     }
     columns_ += static_cast<std::size_t>(T.count);
   }
-  // E = Z^T A Z, tile block by tile block.
+}
+
+// Each pixel's basis values, z_[p * nmono_ + k].
+void RegionDeflation::fill_basis_values() {
+  const std::size_t n = static_cast<std::size_t>(w_) * h_;
   z_.assign(n * static_cast<std::size_t>(nmono_), 0.0f);
   for (int y = 0; y < h_; ++y)
     for (int x = 0; x < w_; ++x) {
@@ -167,6 +203,11 @@ void RegionDeflation::setup(const BandOperator& A, const float* wx, const float*
       for (int k = 0; k < tiles_[tile_of_[p]].count; ++k)
         z_[p * nmono_ + k] = static_cast<float>(zz[k]);
     }
+}
+
+// E = Z^T A Z, tile block by tile block.
+Eigen::SparseMatrix<double> RegionDeflation::coarse_matrix(const BandOperator& A) const {
+  const std::size_t nt = tiles_.size();
   const std::vector<float>& z = z_;
   std::vector<std::vector<std::pair<int, std::size_t>>> adj(nt);  // (tile, block offset)
   std::vector<std::vector<double>> blocks(nt);
@@ -223,15 +264,7 @@ void RegionDeflation::setup(const BandOperator& A, const float* wx, const float*
   const int m = static_cast<int>(columns_);
   Eigen::SparseMatrix<double> e(m, m);
   e.setFromTriplets(trip.begin(), trip.end());
-  e_.compute(e);
-  if (e_.info() != Eigen::Success)
-    throw std::runtime_error("RegionDeflation: Z^T A Z could not be factorised");
-  factor_nnz_ = static_cast<std::size_t>(e_.matrixL().nestedExpression().nonZeros());
-  c_.resize(m);
-  d_.resize(m);
-  threads_ = std::max(1u, cloud::thread_count(A.threads));
-  if (n < 20000) threads_ = 1;
-  part_.assign(threads_, Eigen::VectorXd::Zero(m));
+  return e;
 }
 
 void RegionDeflation::apply(const double* r, double* y) const {

@@ -48,6 +48,11 @@ class RegionDeflation {
     std::array<double, 36> t{};    // column k = sum_j t[k * 6 + j] monomial_j
   };
   void basis_at(const Tile& T, int x, int y, double* z) const;  // count values
+  // setup()'s stages.
+  void assign_tiles(const std::vector<int>& region, int tile);
+  void build_tile_bases(int tile);
+  void fill_basis_values();
+  Eigen::SparseMatrix<double> coarse_matrix(const BandOperator& A) const;
   int w_ = 0, h_ = 0, nmono_ = 4;
   unsigned threads_ = 1;
   std::vector<float> z_;      // per pixel, nmono_ basis values (first count used)

@@ -7,6 +7,7 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <stdexcept>
 
 namespace chronoscan::laser {
 
@@ -319,104 +320,120 @@ double line_residual(const std::vector<double>& y, const std::vector<double>& z)
   return sse;
 }
 
-MechanicalCalibrationResult calibrate_mechanics(const RawLog& log, int pairing,
-                                                const MechanicalCalibrationOptions& o) {
+namespace {
+
+// calibrate_mechanics in named stages; the state they share lives here. The stripe stages
+// follow the thesis (sec. 3.3.1); PlaneStage refines them (kPlane).
+struct MechanicsCalibration {
+  const RawLog& log;
+  const int pairing;
+  const MechanicalCalibrationOptions& o;
   MechanicalCalibrationResult r;
-  if (const std::string m = o.start.validate(); !m.empty()) {
-    r.message = "starting mechanics: " + m;
-    return r;
-  }
-  const TurningPoints tp = find_turning_points(log);
-  if (tp.min_voltage.empty() || tp.max_voltage.empty()) {
-    r.message = "no complete nod in the encoder stream (capture for longer)";
-    return r;
-  }
-  NodderMechanics mech = o.start;
-  {
+  NodderMechanics mech;
+  std::vector<double> volts;
+  double kmax = 0;
+  std::vector<StripePoint> pts;
+  std::vector<std::size_t> all, wall, floor;
+  std::vector<double> y, z, wy, wz;
+  double delta0 = 0, delta = 0, gmin = 0;
+  std::mt19937_64 rng;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+
+  MechanicsCalibration(const RawLog& l, int p, const MechanicalCalibrationOptions& opt)
+      : log(l), pairing(p), o(opt), rng(opt.seed) {}
+
+  // The encoder's observed extremes, and the stripe points with the encoder voltage
+  // interpolated at each beam's time (the map from voltage to elevation is linear, so
+  // interpolating voltages is the same as angles).
+  bool prepare() {
+    const TurningPoints tp = find_turning_points(log);
+    if (tp.min_voltage.empty() || tp.max_voltage.empty()) {
+      r.message = "no complete nod in the encoder stream (capture for longer)";
+      return false;
+    }
+    mech = o.start;
     double lo = 0, hi = 0;
     for (double v : tp.min_voltage) lo += v;
     for (double v : tp.max_voltage) hi += v;
     mech.encoder_v_min = lo / static_cast<double>(tp.min_voltage.size());
     mech.encoder_v_max = hi / static_cast<double>(tp.max_voltage.size());
+    volts.resize(log.encoder.size());
+    for (std::size_t i = 0; i < volts.size(); ++i) volts[i] = log.encoder[i].voltage;
+    const std::vector<StripeSample> stripe = extract_stripe(log, o.stripe);
+    pts.reserve(stripe.size());
+    kmax = static_cast<double>(volts.size()) - 2;
+    for (const StripeSample& s : stripe) {
+      const double k = pairing + s.scan_number + s.sweep_fraction;
+      if (k < 1 || k > kmax) continue;
+      const double v = interpolate_elevation(volts, k);
+      pts.push_back({s.range_m * std::sin(s.theta_rad), s.range_m * std::cos(s.theta_rad),
+                     (v - mech.encoder_v_min) / (mech.encoder_v_max - mech.encoder_v_min)});
+    }
+    if (pts.size() < 20) {
+      r.message = "only " + std::to_string(pts.size()) + " paired mid-beam returns";
+      return false;
+    }
+    all.resize(pts.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+    delta0 = mech.gamma_max_deg - mech.gamma_min_deg;
+    to_yz(pts, all, mech.gamma_min_deg, delta0, y, z);
+    return true;
   }
-  // Stripe points with the encoder voltage interpolated at each beam's time (the map from
-  // voltage to elevation is linear, so interpolating voltages is the same as angles).
-  std::vector<double> volts(log.encoder.size());
-  for (std::size_t i = 0; i < volts.size(); ++i) volts[i] = log.encoder[i].voltage;
-  const std::vector<StripeSample> stripe = extract_stripe(log, o.stripe);
-  std::vector<StripePoint> pts;
-  pts.reserve(stripe.size());
-  const double kmax = static_cast<double>(volts.size()) - 2;
-  for (const StripeSample& s : stripe) {
-    const double k = pairing + s.scan_number + s.sweep_fraction;
-    if (k < 1 || k > kmax) continue;
-    const double v = interpolate_elevation(volts, k);
-    pts.push_back({s.range_m * std::sin(s.theta_rad), s.range_m * std::cos(s.theta_rad),
-                   (v - mech.encoder_v_min) / (mech.encoder_v_max - mech.encoder_v_min)});
-  }
-  if (pts.size() < 20) {
-    r.message = "only " + std::to_string(pts.size()) + " paired mid-beam returns";
-    return r;
-  }
-  std::vector<std::size_t> all(pts.size());
-  for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
-  std::vector<double> y, z;
-  const double delta0 = mech.gamma_max_deg - mech.gamma_min_deg;
-  to_yz(pts, all, mech.gamma_min_deg, delta0, y, z);
 
   // Selection: the user's regions (under the starting mechanics), else RANSAC proposals:
   // the wall as the best near-vertical line ahead, the floor as the best near-horizontal
   // line below the nod axis among the rest.
-  std::mt19937_64 rng(o.seed);
-  std::vector<std::size_t> wall, floor;
-  if (o.wall) {
-    for (std::size_t i : all)
-      if (o.wall->contains(y[i], z[i])) wall.push_back(i);
-  } else {
-    std::vector<std::size_t> cand;
-    for (std::size_t i : all)
-      if (y[i] > 0.5) cand.push_back(i);
-    wall = ransac_line(y, z, cand, 90, 35, o.ransac_threshold_m, o.ransac_iterations, rng);
-  }
-  if (o.floor) {
-    for (std::size_t i : all)
-      if (o.floor->contains(y[i], z[i])) floor.push_back(i);
-  } else {
-    // Below the nod axis and in front of the wall (by more than a little: the wall's foot
-    // bends away from its line while Delta is still wrong).
-    std::vector<double> sy, sz;
-    for (std::size_t i : wall) {
-      sy.push_back(y[i]);
-      sz.push_back(z[i]);
+  bool select() {
+    if (o.wall) {
+      for (std::size_t i : all)
+        if (o.wall->contains(y[i], z[i])) wall.push_back(i);
+    } else {
+      std::vector<std::size_t> cand;
+      for (std::size_t i : all)
+        if (y[i] > 0.5) cand.push_back(i);
+      wall = ransac_line(y, z, cand, 90, 35, o.ransac_threshold_m, o.ransac_iterations, rng);
     }
-    const Line lw = fit_line(sy, sz, nullptr);
-    const double ny = -lw.dz, nz = lw.dy;
-    const double origin_side = ny * (0 - lw.cy) + nz * (0 - lw.cz);
-    std::vector<std::size_t> cand;
-    for (std::size_t i : all) {
-      const double side = ny * (y[i] - lw.cy) + nz * (z[i] - lw.cz);
-      if (z[i] < -0.1 && side * origin_side > 0 && std::abs(side) > 0.15) cand.push_back(i);
+    if (o.floor) {
+      for (std::size_t i : all)
+        if (o.floor->contains(y[i], z[i])) floor.push_back(i);
+    } else {
+      // Below the nod axis and in front of the wall (by more than a little: the wall's foot
+      // bends away from its line while Delta is still wrong).
+      std::vector<double> sy, sz;
+      for (std::size_t i : wall) {
+        sy.push_back(y[i]);
+        sz.push_back(z[i]);
+      }
+      const Line lw = fit_line(sy, sz, nullptr);
+      const double ny = -lw.dz, nz = lw.dy;
+      const double origin_side = ny * (0 - lw.cy) + nz * (0 - lw.cz);
+      std::vector<std::size_t> cand;
+      for (std::size_t i : all) {
+        const double side = ny * (y[i] - lw.cy) + nz * (z[i] - lw.cz);
+        if (z[i] < -0.1 && side * origin_side > 0 && std::abs(side) > 0.15) cand.push_back(i);
+      }
+      floor = ransac_line(y, z, cand, 0, 25, o.ransac_threshold_m, o.ransac_iterations, rng);
     }
-    floor = ransac_line(y, z, cand, 0, 25, o.ransac_threshold_m, o.ransac_iterations, rng);
+    if (wall.size() < 10) {
+      r.message = "only " + std::to_string(wall.size()) + " wall points selected (need 10)";
+      return false;
+    }
+    if (floor.size() < 10) {
+      r.message = "only " + std::to_string(floor.size()) + " floor points selected (need 10)";
+      return false;
+    }
+    return true;
   }
-  if (wall.size() < 10) {
-    r.message = "only " + std::to_string(wall.size()) + " wall points selected (need 10)";
-    return r;
-  }
-  if (floor.size() < 10) {
-    r.message = "only " + std::to_string(floor.size()) + " floor points selected (need 10)";
-    return r;
+
+  double cost(const std::vector<std::size_t>& sel, double d) {
+    to_yz(pts, sel, mech.gamma_min_deg, d, wy, wz);
+    return o.range_space_residual ? range_space_residual(wy, wz) : line_residual(wy, wz);
   }
 
   // Hierarchical search for Delta: a grid of 21 values, then a grid ten times finer around
   // the best, down to the tolerance. A common offset only rotates the stripe, so the
   // wall's straightness depends on Delta alone.
-  std::vector<double> wy, wz;
-  auto cost = [&](const std::vector<std::size_t>& sel, double delta) {
-    to_yz(pts, sel, mech.gamma_min_deg, delta, wy, wz);
-    return o.range_space_residual ? range_space_residual(wy, wz) : line_residual(wy, wz);
-  };
-  auto search = [&](const std::vector<std::size_t>& sel, bool record) {
+  double search(const std::vector<std::size_t>& sel, bool record) {
     double centre = delta0, step = 1.0, half = o.search_half_width_deg;
     int levels = 0;
     while (true) {
@@ -440,11 +457,11 @@ MechanicalCalibrationResult calibrate_mechanics(const RawLog& log, int pairing,
     }
     r.levels = levels;
     return centre;
-  };
-  double delta = search(wall, true);
-  // Re-select the wall by distance to its line under the fitted Delta, and search again
-  // (drops mixed returns at the corners and points the proposal took by chance).
-  for (int round = 0; round < 2; ++round) {
+  }
+
+  // Re-select the wall by distance to its line under the fitted Delta; false when too few
+  // points would remain.
+  bool reselect_wall() {
     to_yz(pts, all, mech.gamma_min_deg, delta, y, z);
     std::vector<double> sy, sz;
     for (std::size_t i : wall) {
@@ -475,25 +492,32 @@ MechanicalCalibrationResult calibrate_mechanics(const RawLog& log, int pairing,
       }
       if (inner.size() >= 10) keep.swap(inner);
     }
-    if (keep.size() < 10) break;
+    if (keep.size() < 10) return false;
     wall.swap(keep);
-    delta = search(wall, false);
+    return true;
   }
-  {
+
+  // Delta from the wall's straightness, with two rounds of re-selection (drops mixed
+  // returns at the corners and points the proposal took by chance).
+  void fit_delta() {
+    delta = search(wall, true);
+    for (int round = 0; round < 2; ++round) {
+      if (!reselect_wall()) break;
+      delta = search(wall, false);
+    }
     to_yz(pts, wall, mech.gamma_min_deg, delta, wy, wz);
     r.wall_rms_m = std::sqrt(line_residual(wy, wz) / static_cast<double>(wall.size()));
   }
 
-  // gamma_min: rotate about the nod axis until the floor's line is horizontal (in the
-  // vehicle frame when the mount is tilted).
-  const Eigen::Matrix3d R = mount_transform(log.header).rotation();
-  double gmin = mech.gamma_min_deg;
-  auto floor_tilt = [&](double g, const std::vector<std::size_t>& sel, Line* line_out) {
+  Vec3 floor_point(const StripePoint& p, double g) const {
+    const double a = (g + p.u * delta) * kDeg;
+    return R * Vec3(p.x, p.r_sin_theta * std::cos(a), p.r_sin_theta * std::sin(a));
+  }
+
+  double floor_tilt(double g, const std::vector<std::size_t>& sel, Line* line_out) const {
     std::vector<double> fy, fz;
     for (std::size_t i : sel) {
-      const StripePoint& p = pts[i];
-      const double a = (g + p.u * delta) * kDeg;
-      const Vec3 pv = R * Vec3(p.x, p.r_sin_theta * std::cos(a), p.r_sin_theta * std::sin(a));
+      const Vec3 pv = floor_point(pts[i], g);
       fy.push_back(pv.y());
       fz.push_back(pv.z());
     }
@@ -505,234 +529,280 @@ MechanicalCalibrationResult calibrate_mechanics(const RawLog& log, int pairing,
       dz = -dz;
     }
     return std::atan2(dz, dy) / kDeg;
-  };
-  r.floor_tilt_start_deg = floor_tilt(gmin, floor, nullptr);
-  for (int it = 0; it < 20; ++it) {
-    const double tilt = floor_tilt(gmin, floor, nullptr);
-    gmin -= tilt;
-    if (std::abs(tilt) < 1e-9) break;
-    if (it == 2) {
-      // Once close, drop floor outliers (mixed returns at the wall's foot) once.
-      Line l;
-      floor_tilt(gmin, floor, &l);
-      std::vector<double> fy, fz;
-      std::vector<std::size_t> keep;
-      for (std::size_t i : floor) {
-        const StripePoint& p = pts[i];
-        const double a = (gmin + p.u * delta) * kDeg;
-        const Vec3 pv = R * Vec3(p.x, p.r_sin_theta * std::cos(a), p.r_sin_theta * std::sin(a));
-        if (l.distance(pv.y(), pv.z()) <= o.refine_threshold_m) keep.push_back(i);
+  }
+
+  // gamma_min: rotate about the nod axis until the floor's line is horizontal (in the
+  // vehicle frame when the mount is tilted).
+  void fit_gamma_min() {
+    R = mount_transform(log.header).rotation();
+    gmin = mech.gamma_min_deg;
+    r.floor_tilt_start_deg = floor_tilt(gmin, floor, nullptr);
+    for (int it = 0; it < 20; ++it) {
+      const double tilt = floor_tilt(gmin, floor, nullptr);
+      gmin -= tilt;
+      if (std::abs(tilt) < 1e-9) break;
+      if (it == 2) {
+        // Once close, drop floor outliers (mixed returns at the wall's foot) once.
+        Line l;
+        floor_tilt(gmin, floor, &l);
+        std::vector<std::size_t> keep;
+        for (std::size_t i : floor) {
+          const Vec3 pv = floor_point(pts[i], gmin);
+          if (l.distance(pv.y(), pv.z()) <= o.refine_threshold_m) keep.push_back(i);
+        }
+        if (keep.size() >= 10) floor.swap(keep);
       }
-      if (keep.size() >= 10) floor.swap(keep);
     }
   }
 
-  if (o.method == MechanicsMethod::kPlane) {
-    // Beyond the thesis: every return of the beams within band_half_width_deg of straight
-    // ahead, and planes instead of lines. The stripe result above is the starting point and
-    // its wall and floor lines pick the candidates.
-    std::vector<BandPoint> band;
-    const std::uint32_t first = log.scans.front().scan_id;
-    for (const ScanRecord& sc : log.scans) {
+  void finish(std::size_t wall_points, std::size_t floor_points) {
+    mech.gamma_min_deg = gmin;
+    mech.gamma_max_deg = gmin + delta;
+    r.mechanics = mech;
+    r.wall_points = wall_points;
+    r.floor_points = floor_points;
+    r.wall_selection = wall;
+    r.floor_selection = floor;
+    r.ok = true;
+  }
+};
+
+// Beyond the thesis: every return of the beams within band_half_width_deg of straight
+// ahead, and planes instead of lines. The stripe result is the starting point and its wall
+// and floor lines pick the candidates.
+struct PlaneStage {
+  MechanicsCalibration& m;
+  const MechanicalCalibrationOptions& o;
+  std::vector<BandPoint> band;
+  std::vector<Vec3> bp, sel;
+  std::vector<std::size_t> wc, fc, pw, pf;
+  std::optional<PlaneFit> wall_plane, floor_plane;  ///< for the corner margin
+
+  explicit PlaneStage(MechanicsCalibration& mc) : m(mc), o(mc.o) {}
+
+  void collect_band() {
+    const std::uint32_t first = m.log.scans.front().scan_id;
+    for (const ScanRecord& sc : m.log.scans) {
       const double n = static_cast<double>(sc.scan_id - first);
       for (std::size_t i = 0; i < sc.ranges.size(); ++i) {
         const double th = sc.start_angle_deg() + static_cast<double>(i);
         if (std::abs(th - 90) > o.band_half_width_deg || sc.ranges[i] == kNoReturn) continue;
         const double rr = sc.range_m(i);
         if (rr < o.stripe.min_range_m || rr > o.stripe.max_range_m) continue;
-        const double k = pairing + n + th / 360.0;
-        if (k < 1 || k > kmax) continue;
-        const double v = interpolate_elevation(volts, k);
-        band.push_back({rr, std::cos(th * kDeg), std::sin(th * kDeg),
-                        (v - mech.encoder_v_min) / (mech.encoder_v_max - mech.encoder_v_min)});
+        const double k = m.pairing + n + th / 360.0;
+        if (k < 1 || k > m.kmax) continue;
+        const double v = interpolate_elevation(m.volts, k);
+        band.push_back(
+            {rr, std::cos(th * kDeg), std::sin(th * kDeg),
+             (v - m.mech.encoder_v_min) / (m.mech.encoder_v_max - m.mech.encoder_v_min)});
       }
     }
-    std::vector<Vec3> bp(band.size());
-    auto place = [&](double g0, double d) {
-      for (std::size_t i = 0; i < band.size(); ++i) bp[i] = band_point(band[i], g0, d);
-    };
-    place(gmin, delta);
-    // Candidates: near the stripe's wall (floor) line in the Y-Z plane.
-    to_yz(pts, wall, gmin, delta, wy, wz);
-    const Line lw = fit_line(wy, wz, nullptr);
+    bp.resize(band.size());
+  }
+
+  void place(double g0, double d) {
+    for (std::size_t i = 0; i < band.size(); ++i) bp[i] = band_point(band[i], g0, d);
+  }
+
+  std::vector<Vec3> points_of(const std::vector<std::size_t>& idx) const {
+    std::vector<Vec3> q;
+    for (std::size_t i : idx) q.push_back(bp[i]);
+    return q;
+  }
+
+  // Candidates near the stripe's wall (floor) line in the Y-Z plane and RANSAC proposals.
+  bool propose() {
+    place(m.gmin, m.delta);
+    to_yz(m.pts, m.wall, m.gmin, m.delta, m.wy, m.wz);
+    const Line lw = fit_line(m.wy, m.wz, nullptr);
     std::vector<double> fy0, fz0;
-    to_yz(pts, floor, gmin, delta, fy0, fz0);
+    to_yz(m.pts, m.floor, m.gmin, m.delta, fy0, fz0);
     const Line lf = fit_line(fy0, fz0, nullptr);
-    std::vector<std::size_t> wc, fc;
     for (std::size_t i = 0; i < bp.size(); ++i)
       if (lw.distance(bp[i].y(), bp[i].z()) < 0.5 && bp[i].y() > 0.5) wc.push_back(i);
-    std::vector<std::size_t> pw = ransac_plane(bp, wc, Vec3::UnitZ(), true, 35,
-                                               o.ransac_threshold_m, o.ransac_iterations, rng);
+    pw = ransac_plane(bp, wc, Vec3::UnitZ(), true, 35, o.ransac_threshold_m, o.ransac_iterations,
+                      m.rng);
     // Floor candidates: below the nod axis and off the wall's plane (the stripe's floor
     // line only chose the user's region, when there is one).
-    {
-      std::vector<Vec3> q;
-      for (std::size_t i : pw) q.push_back(bp[i]);
-      const PlaneFit fw = fit_plane(q, {});
-      for (std::size_t i = 0; i < bp.size(); ++i) {
-        if (!(bp[i].z() < -0.1) || std::abs(fw.normal.dot(bp[i] - fw.centre)) < 0.1) continue;
-        if (o.floor && lf.distance(bp[i].y(), bp[i].z()) > 0.5) continue;
-        fc.push_back(i);
-      }
+    const PlaneFit fw = fit_plane(points_of(pw), {});
+    for (std::size_t i = 0; i < bp.size(); ++i) {
+      if (!(bp[i].z() < -0.1) || std::abs(fw.normal.dot(bp[i] - fw.centre)) < 0.1) continue;
+      if (o.floor && lf.distance(bp[i].y(), bp[i].z()) > 0.5) continue;
+      fc.push_back(i);
     }
-    std::vector<std::size_t> pf = ransac_plane(bp, fc, Vec3::UnitZ(), false, 25,
-                                               o.ransac_threshold_m, o.ransac_iterations, rng);
+    pf = ransac_plane(bp, fc, Vec3::UnitZ(), false, 25, o.ransac_threshold_m, o.ransac_iterations,
+                      m.rng);
     if (pw.size() < 50 || pf.size() < 50) {
-      r.message = "plane method: too few wall (" + std::to_string(pw.size()) + ") or floor (" +
-                  std::to_string(pf.size()) + ") returns in the band";
-      return r;
+      m.r.message = "plane method: too few wall (" + std::to_string(pw.size()) + ") or floor (" +
+                    std::to_string(pf.size()) + ") returns in the band";
+      return false;
     }
-    std::vector<Vec3> sel;
-    auto wall_cost = [&](const std::vector<std::size_t>& idx, double d) {
-      sel.resize(idx.size());
-      for (std::size_t j = 0; j < idx.size(); ++j) sel[j] = band_point(band[idx[j]], gmin, d);
-      return o.range_space_residual ? range_space_plane(sel).sse : fit_plane(sel, {}).sse;
-    };
-    auto plane_search = [&](const std::vector<std::size_t>& idx, double centre, double half) {
-      double step = half / 10;
-      int levels = 0;
-      while (true) {
-        ++levels;
-        double best = centre, best_cost = std::numeric_limits<double>::infinity();
-        for (int i = -10; i <= 10; ++i) {
-          const double d = centre + i * step;
-          const double c = wall_cost(idx, d);
-          if (c < best_cost) {
-            best_cost = c;
-            best = d;
-          }
+    return true;
+  }
+
+  double wall_cost(const std::vector<std::size_t>& idx, double d) {
+    sel.resize(idx.size());
+    for (std::size_t j = 0; j < idx.size(); ++j) sel[j] = band_point(band[idx[j]], m.gmin, d);
+    return o.range_space_residual ? range_space_plane(sel).sse : fit_plane(sel, {}).sse;
+  }
+
+  double plane_search(const std::vector<std::size_t>& idx, double centre, double half) {
+    double step = half / 10;
+    int levels = 0;
+    while (true) {
+      ++levels;
+      double best = centre, best_cost = std::numeric_limits<double>::infinity();
+      for (int i = -10; i <= 10; ++i) {
+        const double d = centre + i * step;
+        const double c = wall_cost(idx, d);
+        if (c < best_cost) {
+          best_cost = c;
+          best = d;
         }
-        centre = best;
-        if (step <= o.tolerance_deg) break;
-        step /= 10;
       }
-      r.levels = levels;
-      return centre;
+      centre = best;
+      if (step <= o.tolerance_deg) break;
+      step /= 10;
+    }
+    m.r.levels = levels;
+    return centre;
+  }
+
+  // Keep the returns within the threshold of a fitted plane, minus the ends of the
+  // stretch along the plane's steepest in-plane direction (where it meets other surfaces).
+  std::vector<std::size_t> reselect(const std::vector<std::size_t>& cand, const PlaneFit& f,
+                                    double rms, const std::optional<PlaneFit>& other) const {
+    const double thr = std::max(o.refine_threshold_m, 3 * rms);
+    std::vector<std::size_t> keep;
+    // A wall's stretch ends at the floor and the ceiling (trim along its steepest in-plane
+    // direction); a floor's at the wall ahead and at the nearest returns (along y).
+    const Vec3 ref = std::abs(f.normal.z()) < 0.7 ? Vec3::UnitZ() : Vec3::UnitY();
+    const Vec3 along = (ref - f.normal * f.normal.dot(ref)).normalized();
+    // Positions along the stretch are taken where each return's ray meets the plane, not
+    // at the return itself: range noise moves a return along its ray, so trimming by the
+    // noisy position would keep the returns near each end whose noise points one way (a
+    // selection bias of -0.04 deg in Delta at 15 mm).
+    const double c0 = f.normal.dot(f.centre);
+    auto along_at = [&](std::size_t i) {
+      const double nd = f.normal.dot(bp[i]);
+      return std::abs(nd) > 1e-12 ? along.dot(bp[i]) * (c0 / nd) : along.dot(bp[i]);
     };
-    // Keep the returns within the threshold of a fitted plane, minus the ends of the
-    // stretch along the plane's steepest in-plane direction (where it meets other surfaces).
-    // The other surface's plane, for the corner margin (none until both are fitted).
-    std::optional<PlaneFit> wall_plane, floor_plane;
-    auto reselect = [&](const std::vector<std::size_t>& cand, const PlaneFit& f, double rms,
-                        const std::optional<PlaneFit>& other) {
-      const double thr = std::max(o.refine_threshold_m, 3 * rms);
-      std::vector<std::size_t> keep;
-      // A wall's stretch ends at the floor and the ceiling (trim along its steepest in-plane
-      // direction); a floor's at the wall ahead and at the nearest returns (along y).
-      const Vec3 ref = std::abs(f.normal.z()) < 0.7 ? Vec3::UnitZ() : Vec3::UnitY();
-      const Vec3 along = (ref - f.normal * f.normal.dot(ref)).normalized();
-      // Positions along the stretch are taken where each return's ray meets the plane, not
-      // at the return itself: range noise moves a return along its ray, so trimming by the
-      // noisy position would keep the returns near each end whose noise points one way (a
-      // selection bias of -0.04 deg in Delta at 15 mm).
-      const double c0 = f.normal.dot(f.centre);
-      auto along_at = [&](std::size_t i) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::size_t i : cand)
+      if (std::abs(f.normal.dot(bp[i] - f.centre)) <= thr) {
+        keep.push_back(i);
+        lo = std::min(lo, along_at(i));
+        hi = std::max(hi, along_at(i));
+      }
+    // Near a corner the other surface's returns lie within the threshold too, and their
+    // rays meet this plane far beyond the corner (grazing), which would defeat the end
+    // trim: leave out the returns whose ray meets this plane within end_trim_m of the
+    // other plane.
+    std::vector<std::size_t> inner;
+    for (std::size_t i : keep) {
+      const double s = along_at(i);
+      if (s < lo + o.end_trim_m || s > hi - o.end_trim_m) continue;
+      if (other) {
         const double nd = f.normal.dot(bp[i]);
-        return std::abs(nd) > 1e-12 ? along.dot(bp[i]) * (c0 / nd) : along.dot(bp[i]);
-      };
-      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-      for (std::size_t i : cand)
-        if (std::abs(f.normal.dot(bp[i] - f.centre)) <= thr) {
-          keep.push_back(i);
-          lo = std::min(lo, along_at(i));
-          hi = std::max(hi, along_at(i));
-        }
-      // Near a corner the other surface's returns lie within the threshold too, and their
-      // rays meet this plane far beyond the corner (grazing), which would defeat the end
-      // trim: leave out the returns whose ray meets this plane within end_trim_m of the
-      // other plane.
-      std::vector<std::size_t> inner;
-      for (std::size_t i : keep) {
-        const double s = along_at(i);
-        if (s < lo + o.end_trim_m || s > hi - o.end_trim_m) continue;
-        if (other) {
-          const double nd = f.normal.dot(bp[i]);
-          const Vec3 q = std::abs(nd) > 1e-12 ? Vec3(bp[i] * (c0 / nd)) : bp[i];
-          if (std::abs(other->normal.dot(q - other->centre)) < o.end_trim_m) continue;
-        }
-        inner.push_back(i);
+        const Vec3 q = std::abs(nd) > 1e-12 ? Vec3(bp[i] * (c0 / nd)) : bp[i];
+        if (std::abs(other->normal.dot(q - other->centre)) < o.end_trim_m) continue;
       }
-      return inner.size() >= 50 ? inner : keep;
-    };
-    // The proposals hold strips of the neighbouring surfaces (within the RANSAC threshold
-    // of the corners): re-select tightly at the stripe's result before searching.
-    auto refit = [&](std::vector<std::size_t>& idx, const std::vector<std::size_t>& cand,
-                     bool tight, bool is_wall) {
-      std::vector<Vec3> q;
-      for (std::size_t i : idx) q.push_back(bp[i]);
-      const PlaneFit f = fit_plane(q, {});
-      idx = reselect(cand, f, tight ? 0.0 : std::sqrt(f.sse / static_cast<double>(q.size())),
-                     is_wall ? floor_plane : wall_plane);
-      std::vector<Vec3> q2;
-      for (std::size_t i : idx) q2.push_back(bp[i]);
-      (is_wall ? wall_plane : floor_plane) = fit_plane(q2, {});
-    };
+      inner.push_back(i);
+    }
+    return inner.size() >= 50 ? inner : keep;
+  }
+
+  // The proposals hold strips of the neighbouring surfaces (within the RANSAC threshold
+  // of the corners): re-select tightly at the stripe's result before searching.
+  void refit(std::vector<std::size_t>& idx, const std::vector<std::size_t>& cand, bool tight,
+             bool is_wall) {
+    const std::vector<Vec3> q = points_of(idx);
+    const PlaneFit f = fit_plane(q, {});
+    idx = reselect(cand, f, tight ? 0.0 : std::sqrt(f.sse / static_cast<double>(q.size())),
+                   is_wall ? floor_plane : wall_plane);
+    (is_wall ? wall_plane : floor_plane) = fit_plane(points_of(idx), {});
+  }
+
+  void fit_delta() {
     refit(pw, wc, true, true);
     refit(pf, fc, true, false);
     refit(pw, wc, true, true);  // now with the floor's corner margin
-    double pd = plane_search(pw, delta, 2.0);
+    double pd = plane_search(pw, m.delta, 2.0);
     for (int round = 0; round < 2; ++round) {
-      place(gmin, pd);
+      place(m.gmin, pd);
       refit(pw, wc, false, true);
       pd = plane_search(pw, pd, 0.5);
     }
     // Polish: the maximum-likelihood fit over Delta and the wall plane together.
-    {
-      place(gmin, pd);
-      std::vector<Vec3> q;
-      for (std::size_t i : pw) q.push_back(bp[i]);
-      const PlaneFit f = fit_plane(q, {});
-      const RayPlane rp = ray_plane_fit(band, pw, gmin, pd, Eigen::Matrix3d::Identity(), f.normal,
-                                        f.normal.dot(f.centre), true);
-      // The search has the optimum to within its tolerance; a polish that wanders off (a
-      // degenerate selection) is not taken.
-      if (std::isfinite(rp.delta_deg) && std::abs(rp.delta_deg - pd) < 0.2) {
-        delta = rp.delta_deg;
-        r.delta_sigma_deg = rp.delta_sigma_deg;
-        r.wall_rms_m = rp.rms;
-      } else {
-        delta = pd;
-        r.wall_rms_m = std::sqrt(wall_cost(pw, pd) / static_cast<double>(pw.size()));
-      }
+    place(m.gmin, pd);
+    const PlaneFit f = fit_plane(points_of(pw), {});
+    const RayPlane rp = ray_plane_fit(band, pw, m.gmin, pd, Eigen::Matrix3d::Identity(), f.normal,
+                                      f.normal.dot(f.centre), true);
+    // The search has the optimum to within its tolerance; a polish that wanders off (a
+    // degenerate selection) is not taken.
+    if (std::isfinite(rp.delta_deg) && std::abs(rp.delta_deg - pd) < 0.2) {
+      m.delta = rp.delta_deg;
+      m.r.delta_sigma_deg = rp.delta_sigma_deg;
+      m.r.wall_rms_m = rp.rms;
+    } else {
+      m.delta = pd;
+      m.r.wall_rms_m = std::sqrt(wall_cost(pw, pd) / static_cast<double>(pw.size()));
     }
-    // gamma_min: turn about the nod axis until the floor plane's normal (in the vehicle
-    // frame, fitted along the rays) has no forward component: delta_gamma = atan2(n_y, n_z).
+  }
+
+  // gamma_min: turn about the nod axis until the floor plane's normal (in the vehicle
+  // frame, fitted along the rays) has no forward component: delta_gamma = atan2(n_y, n_z).
+  void fit_gamma_min() {
     for (int it = 0; it < 30; ++it) {
-      place(gmin, delta);
+      place(m.gmin, m.delta);
       std::vector<Vec3> q;
-      for (std::size_t i : pf) q.push_back(R * bp[i]);
+      for (std::size_t i : pf) q.push_back(m.R * bp[i]);
       const PlaneFit f = fit_plane(q, {});
       RayPlane rp =
-          ray_plane_fit(band, pf, gmin, delta, R, f.normal, f.normal.dot(f.centre), false);
+          ray_plane_fit(band, pf, m.gmin, m.delta, m.R, f.normal, f.normal.dot(f.centre), false);
       Vec3 n = rp.normal;
       if (n.z() < 0) n = -n;
       const double step = std::atan2(n.y(), n.z()) / kDeg;
-      gmin += step;
+      m.gmin += step;
       if (it == 3) {
-        place(gmin, delta);
+        place(m.gmin, m.delta);
         refit(pf, fc, false, false);
       }
       if (std::abs(step) < 1e-9 && it > 3) break;
     }
-    r.wall_points = pw.size();
-    r.floor_points = pf.size();
-    mech.gamma_min_deg = gmin;
-    mech.gamma_max_deg = gmin + delta;
-    r.mechanics = mech;
-    r.wall_selection = wall;
-    r.floor_selection = floor;
-    r.ok = true;
-    return r;
   }
-  mech.gamma_min_deg = gmin;
-  mech.gamma_max_deg = gmin + delta;
-  r.mechanics = mech;
-  r.wall_points = wall.size();
-  r.floor_points = floor.size();
-  r.wall_selection = wall;
-  r.floor_selection = floor;
-  r.ok = true;
-  return r;
+};
+
+}  // namespace
+
+std::string MechanicalCalibrationOptions::validate() const {
+  if (const std::string m = start.validate(); !m.empty()) return "starting mechanics: " + m;
+  if (!(band_half_width_deg > 0)) return "band_half_width_deg must be > 0";
+  if (!(search_half_width_deg > 0)) return "search_half_width_deg must be > 0";
+  if (!(tolerance_deg > 0)) return "tolerance_deg must be > 0";
+  if (ransac_iterations < 1) return "ransac_iterations must be >= 1";
+  return "";
+}
+
+MechanicalCalibrationResult calibrate_mechanics(const RawLog& log, int pairing,
+                                                const MechanicalCalibrationOptions& o) {
+  if (const std::string m = o.validate(); !m.empty())
+    throw std::invalid_argument("mechanical calibration: " + m);
+  MechanicsCalibration m(log, pairing, o);
+  if (!m.prepare() || !m.select()) return m.r;
+  m.fit_delta();
+  m.fit_gamma_min();
+  if (o.method != MechanicsMethod::kPlane) {
+    m.finish(m.wall.size(), m.floor.size());
+    return m.r;
+  }
+  PlaneStage p(m);
+  p.collect_band();
+  if (!p.propose()) return m.r;
+  p.fit_delta();
+  p.fit_gamma_min();
+  m.finish(p.pw.size(), p.pf.size());
+  return m.r;
 }
 
 }  // namespace chronoscan::laser

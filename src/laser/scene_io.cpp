@@ -1,7 +1,6 @@
 // The scene text format (docs/laser-formats.md, "Scene files"): parse_scene, read_scene and
 // format_scene. Ray casting and the built-in scenes are in scene.cpp.
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -78,18 +77,14 @@ class SceneParser {
     std::vector<double> v(n);
     for (std::size_t i = 0; i < n; ++i) {
       const std::string_view t = tok[i + 1];
-      const char* first = t.data();
-      const char* last = t.data() + t.size();
-      if (!t.empty() && *first == '+') ++first;  // from_chars does not take a '+'
-      const auto r = std::from_chars(first, last, v[i]);
-      if (r.ec == std::errc::result_out_of_range)
+      const common::NumberStatus status = common::parse_real(t, &v[i]);
+      if (status == common::NumberStatus::kOutOfRange)
         fail(std::string(tok[0]) + ": number " + std::to_string(i + 1) + ": " + quote(t) +
              " is out of range");
-      if (r.ec != std::errc() || r.ptr != last || first == last ||
-          (first != t.data() && *first == '-'))
+      if (status == common::NumberStatus::kNotANumber)
         fail(std::string(tok[0]) + ": number " + std::to_string(i + 1) + ": " + quote(t) +
              " is not a number");
-      if (!std::isfinite(v[i]))
+      if (status == common::NumberStatus::kNotFinite)
         fail(std::string(tok[0]) + ": number " + std::to_string(i + 1) + ": " + quote(t) +
              " is not finite");
     }

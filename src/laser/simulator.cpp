@@ -10,6 +10,7 @@
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <tuple>
 
 namespace chronoscan::laser {
 
@@ -167,27 +168,74 @@ std::string SimulationOptions::validate() const {
   return {};
 }
 
-SimulatedCapture simulate_capture(const SimulationOptions& options) {
-  const std::string error = options.validate();
-  if (!error.empty()) throw std::invalid_argument("simulate_capture: " + error);
+namespace {
 
-  const NodderMotion& nod = options.nodder;
-  const ScannerModel& sc = options.scanner;
-  const StreamTiming& tm = options.timing;
+/// One beam's return: the range the scanner sees (between two surfaces for a mixed pixel).
+struct BeamReturn {
+  Vec3 dir;  ///< unit direction, world (or vehicle) frame
+  double range = 0;
+  bool has = false, mixed = false;
+};
+
+// The stages of simulate_capture, with their state. The random draws happen in one fixed
+// order (pass 1 per revolution, then pass 2 per beam), so a seed gives one capture.
+struct CaptureSimulation {
+  const SimulationOptions& options;
+  const NodderMotion& nod;
+  const ScannerModel& sc;
+  const StreamTiming& tm;
+  Layout L;
+  std::size_t K = 0;  ///< revolutions
+
+  std::mt19937_64 rng;
+  std::normal_distribution<double> gauss{0.0, 1.0};
+  std::exponential_distribution<double> expo{1.0};
+  std::uniform_real_distribution<double> uniform{0.0, 1.0};
+
+  // Per revolution: start time, encoder voltage, both arrivals, the scan-loss draw.
+  std::vector<double> t_start, voltage, arrive_e, arrive_l, drop_draw;
+  std::size_t enc_first = 0, enc_last = 0, scan_first = 0, scan_last = 0;
+
+  SimulatedCapture out;
+  std::size_t dropped = 0, mixed_count = 0;
+  bool moving = false;
+  double unit_m = 0, half_width = 0;
+
+  explicit CaptureSimulation(const SimulationOptions& o)
+      : options(o),
+        nod(o.nodder),
+        sc(o.scanner),
+        tm(o.timing),
+        L(layout(o)),
+        K(L.revolutions),
+        rng(o.seed),
+        moving(o.trajectory.has_value()),
+        unit_m(0.001 * o.scanner.range_unit_mm),
+        half_width(0.5 * o.scanner.beam_width_deg * kDegToRad) {}
+
+  void simulate_revolutions();
+  std::pair<std::size_t, std::size_t> window(const std::vector<double>& arrive, double start) const;
+  void find_windows();
+  void write_header();
+  void write_encoder();
+  void write_scans();
+  ScanRecord simulate_scan(std::size_t k);
+  Vec3 ray(const Isometry3& T_wn, double cg, double sg, double th) const;
+  BeamReturn beam_return(const Isometry3& T_wn, double cg, double sg, double theta);
+  void write_poses();
+  void write_truth();
+};
+
+std::int64_t host_ns(double t) { return static_cast<std::int64_t>(std::llround(t * 1e9)); }
+
+// Pass 1, per revolution in order: the encoder sample and both arrival times (sec. 3.2.1,
+// 3.3.2), and whether the scan is lost.
+void CaptureSimulation::simulate_revolutions() {
   const double rev_s = 1.0 / sc.mirror_hz;
   const double latency_e = tm.encoder_latency_s;
   const double latency_l = tm.encoder_latency_s + tm.timing_offset_s;
-  const Layout L = layout(options);
-  const std::size_t K = L.revolutions;
-
-  std::mt19937_64 rng(options.seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  std::exponential_distribution<double> expo(1.0);
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
-
-  // Pass 1, per revolution in order: the encoder sample and both arrival times (sec. 3.2.1,
-  // 3.3.2), and whether the scan is lost.
-  std::vector<double> t_start(K), voltage(K), arrive_e(K), arrive_l(K), drop_draw(K);
+  for (std::vector<double>* v : {&t_start, &voltage, &arrive_e, &arrive_l, &drop_draw})
+    v->resize(K);
   const double volts_per_deg =
       (nod.encoder_v_max - nod.encoder_v_min) / (nod.gamma_max_deg - nod.gamma_min_deg);
   for (std::size_t k = 0; k < K; ++k) {
@@ -208,137 +256,156 @@ SimulatedCapture simulate_capture(const SimulationOptions& options) {
       arrive_l[k] = std::max(arrive_l[k], arrive_l[k - 1] + kMinArrivalGap);
     }
   }
+}
 
-  // The logging windows; arrivals are increasing, so each window is a run of revolutions.
-  auto window = [&](const std::vector<double>& arrive, double start) {
-    std::size_t first = K, last = K;
-    for (std::size_t k = 0; k < K; ++k) {
-      if (arrive[k] < start) continue;
-      if (arrive[k] > L.end) break;
-      if (first == K) first = k;
-      last = k;
-    }
-    return std::pair<std::size_t, std::size_t>(first, last);
-  };
-  const auto [enc_first, enc_last] = window(arrive_e, L.start_encoder);
-  const auto [scan_first, scan_last] = window(arrive_l, L.start_laser);
-
-  SimulatedCapture out;
-  RawLog& log = out.log;
-  log.header.mirror_hz = sc.mirror_hz;
-  log.header.mode = sc.mode;
-  log.header.max_range_m = sc.max_range_m;
-  {
-    const Vec3 xyz = options.T_vehicle_nodder.translation();
-    const Vec3 rpy = rpy_deg_from_rotation(options.T_vehicle_nodder.linear());
-    for (int i = 0; i < 3; ++i) {
-      log.header.mount_xyz_m[i] = xyz[i];
-      log.header.mount_rpy_deg[i] = rpy[i];
-    }
+// A logging window; arrivals are increasing, so it is a run of revolutions (K, K if empty).
+std::pair<std::size_t, std::size_t> CaptureSimulation::window(const std::vector<double>& arrive,
+                                                              double start) const {
+  std::size_t first = K, last = K;
+  for (std::size_t k = 0; k < K; ++k) {
+    if (arrive[k] < start) continue;
+    if (arrive[k] > L.end) break;
+    if (first == K) first = k;
+    last = k;
   }
-  log.header.description = "simulated nodding laser: scene '" + options.scene.name + "', seed " +
-                           std::to_string(options.seed);
+  return {first, last};
+}
 
-  auto host_ns = [](double t) { return static_cast<std::int64_t>(std::llround(t * 1e9)); };
-  if (enc_first < K) {
-    log.encoder.reserve(enc_last - enc_first + 1);
-    for (std::size_t k = enc_first; k <= enc_last; ++k)
-      log.encoder.push_back(EncoderSample{host_ns(arrive_e[k]), voltage[k]});
+void CaptureSimulation::find_windows() {
+  std::tie(enc_first, enc_last) = window(arrive_e, L.start_encoder);
+  std::tie(scan_first, scan_last) = window(arrive_l, L.start_laser);
+}
+
+void CaptureSimulation::write_header() {
+  SensorHeader& h = out.log.header;
+  h.mirror_hz = sc.mirror_hz;
+  h.mode = sc.mode;
+  h.max_range_m = sc.max_range_m;
+  const Vec3 xyz = options.T_vehicle_nodder.translation();
+  const Vec3 rpy = rpy_deg_from_rotation(options.T_vehicle_nodder.linear());
+  for (int i = 0; i < 3; ++i) {
+    h.mount_xyz_m[i] = xyz[i];
+    h.mount_rpy_deg[i] = rpy[i];
   }
+  h.description = "simulated nodding laser: scene '" + options.scene.name + "', seed " +
+                  std::to_string(options.seed);
+}
 
-  // Pass 2: the logged scans, beam by beam. The first and the last scan of the window are
-  // never lost, so every lost scan shows as a scan-ID gap in the log (sec. 3.3.2).
-  const bool moving = options.trajectory.has_value();
+void CaptureSimulation::write_encoder() {
+  if (enc_first >= K) return;
+  out.log.encoder.reserve(enc_last - enc_first + 1);
+  for (std::size_t k = enc_first; k <= enc_last; ++k)
+    out.log.encoder.push_back(EncoderSample{host_ns(arrive_e[k]), voltage[k]});
+}
+
+// Pass 2: the logged scans, beam by beam. The first and the last scan of the window are
+// never lost, so every lost scan shows as a scan-ID gap in the log (sec. 3.3.2).
+void CaptureSimulation::write_scans() {
+  if (scan_first >= K) return;
+  out.log.scans.reserve(scan_last - scan_first + 1);
+  const std::size_t most = (scan_last - scan_first + 1) * 181;
+  TruePoints& truth_points = out.points;
+  truth_points.scan_id.reserve(most);
+  truth_points.beam.reserve(most);
+  truth_points.points.reserve(most);
+  truth_points.origins.reserve(most);
+  truth_points.times_s.reserve(most);
+  truth_points.true_range_m.reserve(most);
+  truth_points.mixed.reserve(most);
+  for (std::size_t k = scan_first; k <= scan_last; ++k) {
+    if (k != scan_first && k != scan_last && drop_draw[k] < sc.drop_probability) {
+      ++dropped;
+      continue;
+    }
+    out.log.scans.push_back(simulate_scan(k));
+  }
+}
+
+// One logged scan (revolution k); its returns go to the truth points too.
+ScanRecord CaptureSimulation::simulate_scan(std::size_t k) {
   const Isometry3& T_vn = options.T_vehicle_nodder;
   TruePoints& truth_points = out.points;
-  std::size_t dropped = 0, mixed_count = 0;
-  const double unit_m = 0.001 * sc.range_unit_mm;
-  const double half_width = 0.5 * sc.beam_width_deg * kDegToRad;
-  const bool sub_rays = half_width > 0;
-  if (scan_first < K) {
-    log.scans.reserve(scan_last - scan_first + 1);
-    const std::size_t most = (scan_last - scan_first + 1) * 181;
-    truth_points.scan_id.reserve(most);
-    truth_points.beam.reserve(most);
-    truth_points.points.reserve(most);
-    truth_points.origins.reserve(most);
-    truth_points.times_s.reserve(most);
-    truth_points.true_range_m.reserve(most);
-    truth_points.mixed.reserve(most);
-    for (std::size_t k = scan_first; k <= scan_last; ++k) {
-      if (k != scan_first && k != scan_last && drop_draw[k] < sc.drop_probability) {
-        ++dropped;
-        continue;
-      }
-      ScanRecord rec;
-      rec.scan_id = options.first_scan_id + static_cast<std::uint32_t>(k);
-      rec.host_time_ns = host_ns(arrive_l[k]);
-      rec.mode = sc.mode;
-      rec.interleave =
-          sc.mode == AngularMode::kQuarterInterleaved ? static_cast<std::uint8_t>(k % 4) : 0;
-      rec.range_unit_mm = sc.range_unit_mm;
-      const std::size_t beams = expected_beam_count(rec.mode, rec.interleave);
-      rec.ranges.assign(beams, kNoReturn);
-      for (std::size_t i = 0; i < beams; ++i) {
-        const double theta_deg = rec.start_angle_deg() + static_cast<double>(i);
-        const double theta = theta_deg * kDegToRad;
-        // sec. 3.3.3: the beam is measured part-way through the sweep, and the nodder keeps
-        // moving meanwhile.
-        const double t = t_start[k] + theta_deg / (360.0 * sc.mirror_hz);
-        const double gamma = nod.elevation_deg(t) * kDegToRad;
-        const double cg = std::cos(gamma), sg = std::sin(gamma);
-        const Isometry3 T_wn = moving ? Isometry3(options.trajectory->at(t) * T_vn) : T_vn;
-        const Vec3 origin = T_wn.translation();
-        auto ray = [&](double th) {
-          const double s = std::sin(th);
-          return Vec3(T_wn.linear() * Vec3(std::cos(th), cg * s, sg * s));
-        };
-        const Vec3 dir = ray(theta);
-        const std::optional<double> hit = raycast(options.scene, origin, dir, sc.max_range_m);
-        double range = 0;
-        bool has = false, mixed = false;
-        if (sub_rays) {
-          // Mixed pixels (fig. 4.9): a footprint spanning a depth step returns a range
-          // between the surfaces.
-          const double r0 = hit.value_or(sc.max_range_m);
-          const double r1 = raycast(options.scene, origin, ray(theta - half_width), sc.max_range_m)
-                                .value_or(sc.max_range_m);
-          const double r2 = raycast(options.scene, origin, ray(theta + half_width), sc.max_range_m)
-                                .value_or(sc.max_range_m);
-          const double near = std::min({r0, r1, r2}), far = std::max({r0, r1, r2});
-          if (far - near > sc.mixed_threshold_m) {
-            const double w = uniform(rng);
-            range = w * near + (1 - w) * far;
-            has = mixed = true;
-          }
-        }
-        if (!mixed && hit) {
-          range = *hit;
-          has = true;
-        }
-        if (!has || range > sc.max_range_m) continue;
-        const double measured = range + sc.range_sigma_m * gauss(rng);
-        const double units = std::clamp(std::round(measured / unit_m), 1.0, 65535.0);
-        rec.ranges[i] = static_cast<std::uint16_t>(units);
-        if (mixed) ++mixed_count;
-        truth_points.scan_id.push_back(rec.scan_id);
-        truth_points.beam.push_back(static_cast<std::uint16_t>(i));
-        truth_points.points.push_back(origin + range * dir);
-        truth_points.origins.push_back(origin);
-        truth_points.times_s.push_back(t);
-        truth_points.true_range_m.push_back(range);
-        truth_points.mixed.push_back(mixed ? 1 : 0);
-      }
-      log.scans.push_back(std::move(rec));
+  ScanRecord rec;
+  rec.scan_id = options.first_scan_id + static_cast<std::uint32_t>(k);
+  rec.host_time_ns = host_ns(arrive_l[k]);
+  rec.mode = sc.mode;
+  rec.interleave =
+      sc.mode == AngularMode::kQuarterInterleaved ? static_cast<std::uint8_t>(k % 4) : 0;
+  rec.range_unit_mm = sc.range_unit_mm;
+  const std::size_t beams = expected_beam_count(rec.mode, rec.interleave);
+  rec.ranges.assign(beams, kNoReturn);
+  for (std::size_t i = 0; i < beams; ++i) {
+    const double theta_deg = rec.start_angle_deg() + static_cast<double>(i);
+    const double theta = theta_deg * kDegToRad;
+    // sec. 3.3.3: the beam is measured part-way through the sweep, and the nodder keeps
+    // moving meanwhile.
+    const double t = t_start[k] + theta_deg / (360.0 * sc.mirror_hz);
+    const double gamma = nod.elevation_deg(t) * kDegToRad;
+    const double cg = std::cos(gamma), sg = std::sin(gamma);
+    const Isometry3 T_wn = moving ? Isometry3(options.trajectory->at(t) * T_vn) : T_vn;
+    const Vec3 origin = T_wn.translation();
+    const BeamReturn b = beam_return(T_wn, cg, sg, theta);
+    if (!b.has || b.range > sc.max_range_m) continue;
+    const double measured = b.range + sc.range_sigma_m * gauss(rng);
+    const double units = std::clamp(std::round(measured / unit_m), 1.0, 65535.0);
+    rec.ranges[i] = static_cast<std::uint16_t>(units);
+    if (b.mixed) ++mixed_count;
+    truth_points.scan_id.push_back(rec.scan_id);
+    truth_points.beam.push_back(static_cast<std::uint16_t>(i));
+    truth_points.points.push_back(origin + b.range * b.dir);
+    truth_points.origins.push_back(origin);
+    truth_points.times_s.push_back(t);
+    truth_points.true_range_m.push_back(b.range);
+    truth_points.mixed.push_back(b.mixed ? 1 : 0);
+  }
+  return rec;
+}
+
+// The beam at mirror angle th with the nod at elevation (cos cg, sin sg), in T_wn's frame.
+Vec3 CaptureSimulation::ray(const Isometry3& T_wn, double cg, double sg, double th) const {
+  const double s = std::sin(th);
+  return Vec3(T_wn.linear() * Vec3(std::cos(th), cg * s, sg * s));
+}
+
+BeamReturn CaptureSimulation::beam_return(const Isometry3& T_wn, double cg, double sg,
+                                          double theta) {
+  const Vec3 origin = T_wn.translation();
+  BeamReturn b;
+  b.dir = ray(T_wn, cg, sg, theta);
+  const std::optional<double> hit = raycast(options.scene, origin, b.dir, sc.max_range_m);
+  if (half_width > 0) {
+    // Mixed pixels (fig. 4.9): a footprint spanning a depth step returns a range between
+    // the surfaces.
+    const double r0 = hit.value_or(sc.max_range_m);
+    const double r1 =
+        raycast(options.scene, origin, ray(T_wn, cg, sg, theta - half_width), sc.max_range_m)
+            .value_or(sc.max_range_m);
+    const double r2 =
+        raycast(options.scene, origin, ray(T_wn, cg, sg, theta + half_width), sc.max_range_m)
+            .value_or(sc.max_range_m);
+    const double near = std::min({r0, r1, r2}), far = std::max({r0, r1, r2});
+    if (far - near > sc.mixed_threshold_m) {
+      const double w = uniform(rng);
+      b.range = w * near + (1 - w) * far;
+      b.has = b.mixed = true;
     }
   }
+  if (!b.mixed && hit) {
+    b.range = *hit;
+    b.has = true;
+  }
+  return b;
+}
 
+void CaptureSimulation::write_poses() {
   out.poses.times_s = t_start;
   out.poses.T_world_vehicle.reserve(K);
   for (std::size_t k = 0; k < K; ++k)
     out.poses.T_world_vehicle.push_back(moving ? options.trajectory->at(t_start[k])
                                                : Isometry3::Identity());
+}
 
+void CaptureSimulation::write_truth() {
   SimulationTruth& truth = out.truth;
   truth.timing_offset_s = tm.timing_offset_s;
   if (scan_first < K && enc_first < K)
@@ -357,7 +424,22 @@ SimulatedCapture simulate_capture(const SimulationOptions& options) {
   truth.mixed_returns = mixed_count;
   truth.seed = options.seed;
   truth.scene = options.scene.name;
-  return out;
+}
+
+}  // namespace
+
+SimulatedCapture simulate_capture(const SimulationOptions& options) {
+  const std::string error = options.validate();
+  if (!error.empty()) throw std::invalid_argument("simulate_capture: " + error);
+  CaptureSimulation sim(options);
+  sim.simulate_revolutions();
+  sim.find_windows();
+  sim.write_header();
+  sim.write_encoder();
+  sim.write_scans();
+  sim.write_poses();
+  sim.write_truth();
+  return std::move(sim.out);
 }
 
 }  // namespace chronoscan::laser

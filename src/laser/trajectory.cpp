@@ -3,7 +3,6 @@
 #include "chronoscan/laser/trajectory.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -107,16 +106,12 @@ Trajectory parse_trajectory_csv(std::string_view text, std::string_view source_n
           const std::string_view tok = trim(line.substr(
               start, comma == std::string_view::npos ? line.size() - start : comma - start));
           if (field >= 7) fail("more than 7 fields");
-          const char* first = tok.data();
-          const char* last = tok.data() + tok.size();
-          if (first != last && *first == '+') ++first;
-          const auto r = std::from_chars(first, last, v[field]);
-          if (r.ec == std::errc::result_out_of_range)
+          const common::NumberStatus status = common::parse_real(tok, &v[field]);
+          if (status == common::NumberStatus::kOutOfRange)
             fail(std::string(columns[field]) + ": " + quote(tok) + " is out of range");
-          if (r.ec != std::errc() || r.ptr != last || first == last ||
-              (first != tok.data() && *first == '-'))
+          if (status == common::NumberStatus::kNotANumber)
             fail(std::string(columns[field]) + ": " + quote(tok) + " is not a number");
-          if (!std::isfinite(v[field]))
+          if (status == common::NumberStatus::kNotFinite)
             fail(std::string(columns[field]) + ": " + quote(tok) + " is not finite");
           ++field;
           if (comma == std::string_view::npos) break;

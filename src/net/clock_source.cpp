@@ -1,12 +1,12 @@
 #include "chronoscan/net/clock_source.hpp"
 
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 
 #include "chronoscan/common/os_error.hpp"
+#include "chronoscan/common/text.hpp"
 
 namespace chronoscan::net {
 
@@ -20,17 +20,6 @@ using common::os_error;
 
 std::int64_t ms_to_ns(double ms) { return sync::detail::saturating_round(ms * 1e6); }
 std::int64_t s_to_ns(double s) { return sync::detail::saturating_round(s * 1e9); }
-
-/// A whole decimal number (optional sign, digits, fraction, exponent); nothing else.
-std::optional<double> parse_number(std::string_view text) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty() || text.front() == '+') return std::nullopt;
-  double value = 0;
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(text.data(), end, value, std::chars_format::general);
-  if (ec != std::errc() || ptr != end || !std::isfinite(value)) return std::nullopt;
-  return value;
-}
 
 /// Splits "A:B" into two numbers; `what` names B in messages ("MS", "PPM").
 bool parse_pair(std::string_view spec, const char* what, double* first, double* second,
@@ -46,9 +35,9 @@ bool parse_pair(std::string_view spec, const char* what, double* first, double* 
   const auto colon = spec.find(':');
   if (colon == std::string_view::npos) return fail("no ':'");
   if (spec.find(':', colon + 1) != std::string_view::npos) return fail("more than one ':'");
-  const auto a = parse_number(spec.substr(0, colon));
+  const auto a = common::parse_double(spec.substr(0, colon));
   if (!a) return fail("the time is not a finite number");
-  const auto b = parse_number(spec.substr(colon + 1));
+  const auto b = common::parse_double(spec.substr(colon + 1));
   if (!b) return fail(std::string("the ") + what + " value is not a finite number");
   if (*a < 0 || *a > kMaxTimeS) return fail("the time must lie in [0, 1e9] s");
   *first = *a;

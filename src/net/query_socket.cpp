@@ -20,6 +20,7 @@
 #include <unordered_map>
 
 #include "chronoscan/common/os_error.hpp"
+#include "chronoscan/common/text.hpp"
 
 namespace chronoscan::net {
 
@@ -172,16 +173,6 @@ std::string quoted_excerpt(std::string_view text) {
   return "'" + std::string(text.substr(0, kEchoBytes)) + "...'";
 }
 
-std::optional<std::int64_t> parse_int64(std::string_view text) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty() || text.front() == '+') return std::nullopt;
-  std::int64_t value = 0;
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  if (ec != std::errc() || ptr != end) return std::nullopt;
-  return value;
-}
-
 }  // namespace
 
 std::string json_quote(std::string_view text) {
@@ -315,7 +306,7 @@ std::string query_reply(std::string_view request, const MappingSnapshot& snapsho
     const std::string usage = std::string(command) + " needs one integer argument, " +
                               (command == "to_server" ? "a local" : "a server") + " time in ns";
     if (space == std::string_view::npos || argument.empty()) return error_json(usage);
-    const auto value = parse_int64(argument);
+    const auto value = common::parse_int(argument);
     if (!value) return error_json(quoted_excerpt(argument) + " is not an int64: " + usage);
     if (command == "to_server") {
       return query_to_server_json(snapshot, sync::ClientTime::from_ns(*value), local_now);

@@ -303,15 +303,11 @@ LpSolution solve_maxsep_lp(const std::vector<HullPoint>& upper,
 }
 
 UpdateResult BatchLpEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (frame_.is_set() && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
-    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
-  }
-  const auto pts = frame_.locate(e);
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  const Admission admitted = admit_exchange(frame_, e, &order_);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
 
-  last_recv_ = e.server_recv;
-  last_send_ = e.server_send;
+  order_.advance(e);
   upper_.push_back(pts->upper);
   lower_.push_back(pts->lower);
 
@@ -331,8 +327,7 @@ void BatchLpEstimator::reset() {
   p0_ = p1_ = p2_ = 0;
   den_ = 1;
   frame_.clear();
-  last_recv_ = ServerTime{};
-  last_send_ = ServerTime{};
+  order_ = ServerOrder{};
 }
 
 std::optional<ClockModel> BatchLpEstimator::model() const {

@@ -2,6 +2,18 @@
 
 namespace chronoscan::sync {
 
+Admission admit_exchange(ReferenceFrame& frame, const Exchange& e, const ServerOrder* order) {
+  Admission a;
+  if (!validate(e).empty()) {
+    a.status = UpdateStatus::kInvalid;
+  } else if (order && frame.is_set() && order->precedes(e)) {
+    a.status = UpdateStatus::kOutOfOrder;
+  } else if (!(a.points = frame.locate(e))) {
+    a.status = UpdateStatus::kOutOfRange;
+  }
+  return a;
+}
+
 std::string_view to_string(SyncEvent e) {
   switch (e) {
     case SyncEvent::kNone:

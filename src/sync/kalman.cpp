@@ -44,16 +44,13 @@ KalmanEstimator::KalmanEstimator(KalmanOptions options) : options_(options) {
 }
 
 UpdateResult KalmanEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
   const bool first = !frame_.is_set();
-  if (!first && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
-    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
-  }
-  const auto pts = frame_.locate(e);  // the first exchange that fits becomes the reference
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  // The first exchange that fits becomes the reference.
+  const Admission admitted = admit_exchange(frame_, e, &order_);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
 
-  last_recv_ = e.server_recv;
-  last_send_ = e.server_send;
+  order_.advance(e);
   const std::int64_t t2 = pts->lower.t + pts->upper.t;  // twice the midpoint time
   const double z = static_cast<double>(pts->lower.v + pts->upper.v) * kHalfNsInSeconds;
 
@@ -109,8 +106,7 @@ void KalmanEstimator::reset() {
   p00_ = p01_ = p11_ = 0;
   used_ = 0;
   outliers_ = 0;
-  last_recv_ = ServerTime{};
-  last_send_ = ServerTime{};
+  order_ = ServerOrder{};
 }
 
 std::optional<ClockModel> KalmanEstimator::model() const {

@@ -95,15 +95,11 @@ void LeastSquaresEstimator::recompute() {
 }
 
 UpdateResult LeastSquaresEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (frame_.is_set() && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
-    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
-  }
-  const auto pts = frame_.locate(e);
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  const Admission admitted = admit_exchange(frame_, e, &order_);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
 
-  last_recv_ = e.server_recv;
-  last_send_ = e.server_send;
+  order_.advance(e);
 
   const Sample s{pts->lower.t + pts->upper.t, pts->lower.v + pts->upper.v};
   const std::size_t w = options_.window;
@@ -131,8 +127,7 @@ void LeastSquaresEstimator::reset() {
   mean_x_ = mean_y_ = sxx_ = syy_ = sxy_ = 0;
   first_t2_ = last_t2_ = 0;
   frame_.clear();
-  last_recv_ = ServerTime{};
-  last_send_ = ServerTime{};
+  order_ = ServerOrder{};
 }
 
 std::optional<ClockModel> LeastSquaresEstimator::model() const {

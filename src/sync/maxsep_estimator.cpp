@@ -153,9 +153,9 @@ void MaxSepEstimator::reset() {
 }
 
 UpdateResult MaxSepEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  const auto pts = frame_.locate(e);
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  const Admission admitted = admit_exchange(frame_, e);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
   window_.add(*pts);
   const bool kept = delays_.add(e);
   return {UpdateStatus::kAccepted, kept ? SyncEvent::kNone : SyncEvent::kOutlier};

@@ -26,16 +26,12 @@ MinRttMidpointEstimator::MinRttMidpointEstimator(MidpointOptions options) : opti
 }
 
 UpdateResult MinRttMidpointEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  if (frame_.is_set() && (e.server_recv < last_recv_ || e.server_send < last_send_)) {
-    return {UpdateStatus::kOutOfOrder, SyncEvent::kNone};
-  }
-  const auto pts = frame_.locate(e);
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  const Admission admitted = admit_exchange(frame_, e, &order_);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
 
   // Commit.
-  last_recv_ = e.server_recv;
-  last_send_ = e.server_send;
+  order_.advance(e);
 
   const std::size_t w = options_.window;
   const std::uint64_t seq = next_seq_++;
@@ -65,8 +61,7 @@ void MinRttMidpointEstimator::reset() {
   next_seq_ = 0;
   count_ = 0;
   frame_.clear();
-  last_recv_ = ServerTime{};
-  last_send_ = ServerTime{};
+  order_ = ServerOrder{};
 }
 
 const MinRttMidpointEstimator::Entry* MinRttMidpointEstimator::best() const {

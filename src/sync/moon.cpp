@@ -13,9 +13,9 @@ void MoonEstimator::reset() {
 }
 
 UpdateResult MoonEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  const auto pts = frame_.locate(e);
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  const Admission admitted = admit_exchange(frame_, e);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
   const bool late = !hull_.empty() && pts->upper.t < hull_.back().t;
   hull_.insert(pts->upper);
   ++n_;

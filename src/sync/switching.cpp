@@ -31,9 +31,9 @@ void SwitchingEstimator::reset() {
 }
 
 UpdateResult SwitchingEstimator::update(const Exchange& e) {
-  if (!validate(e).empty()) return {UpdateStatus::kInvalid, SyncEvent::kNone};
-  const auto pts = frame_.locate(e);
-  if (!pts) return {UpdateStatus::kOutOfRange, SyncEvent::kNone};
+  const Admission admitted = admit_exchange(frame_, e);
+  if (!admitted.accepted()) return admitted.refusal();
+  const auto& pts = admitted.points;
   active_.add(*pts);
   pending_.add(*pts);
   if (pending_.solver.has_solution() && pending_.span_s() > opt_.switch_period_s) {

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -196,9 +197,13 @@ TEST(CalibrateMechanics, BadStartOrInputFails) {
     SCOPED_TRACE(name);
     MechanicalCalibrationOptions mo;
     mo.start = start;
-    const MechanicalCalibrationResult r = calibrate_mechanics(cap.log, p, mo);
-    EXPECT_FALSE(r.ok);
-    EXPECT_NE(r.message.find("starting mechanics"), std::string::npos) << r.message;
+    // Invalid options throw std::invalid_argument naming the field (issue 14's error rule).
+    EXPECT_THROW(calibrate_mechanics(cap.log, p, mo), std::invalid_argument);
+    try {
+      calibrate_mechanics(cap.log, p, mo);
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("starting mechanics"), std::string::npos) << e.what();
+    }
   }
   // No nod at all in the stream, and a pairing that leaves no scan with encoder samples.
   EXPECT_FALSE(calibrate_mechanics(RawLog{}, 0).ok);

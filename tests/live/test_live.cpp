@@ -61,7 +61,7 @@ struct Row {
 };
 
 // An estimates log with a true_server_time column, scored. Read here independently of the
-// CLI's scorer (apps/chronoscan/live_experiment.cpp) on purpose: the log format is the
+// CLI's scorer (src/net/live_experiment.cpp) on purpose: the log format is the
 // contract, and "anyone can compute the errors from the log" is what is tested.
 std::vector<Row> read_estimates(const fs::path& path) {
   std::vector<Row> rows;

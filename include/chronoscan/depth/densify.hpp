@@ -2,7 +2,7 @@
 // sec. 5.3.1 and the MRFs of secs. 5.3.2-5.5, chosen by name, each with its own parameters.
 // Implemented: bilinear (sec. 5.8's baseline), nr, nrc, mli, lic, plic (sec. 5.3.1), mrf1
 // (Diebel and Thrun, eqs. 5.8-5.11), mrf2 (eqs. 5.12-5.35, with the projective iteration of
-// sec. 5.5.1 when a camera is given).
+// sec. 5.5.1 when a camera is given). Parameter names, files and flags: params.hpp.
 #pragma once
 
 #include <optional>
@@ -33,7 +33,10 @@ struct DensifyParams {
   PlicOptions plic;  ///< fallbacks for small stolen areas (eq. 5.7 itself has no parameter)
   MrfOptions mrf1 = default_mrf1();  ///< lambda_2nd is forced to 0
   MrfOptions mrf2;                   ///< the thesis's Fig. 5.21 values by default
-  unsigned threads = 0;
+  unsigned threads = 0;  ///< the one thread setting of every method (MRF solver included);
+                         ///< 0 = all cores
+  /// Empty when usable; otherwise a message naming the first bad field ("mrf2.sigma_c ...").
+  std::string validate() const;
   static MrfOptions default_mrf1() {
     MrfOptions o;
     o.lambda_1st = 0.3;  // Fig. 5.21: lambda_dat 0.7, lambda_1st 0.3

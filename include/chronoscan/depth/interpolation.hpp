@@ -15,7 +15,8 @@ struct NrcOptions {
   double sigma_d = 1.0;  ///< pixel-distance scale of eq. (5.2), in units of the mean node
                          ///< spacing sqrt(pixels / nodes) (the thesis's sigma_p)
   double sigma_c = 0.4;  ///< colour scale of eq. (5.2), in units of the image's colour
-                         ///< standard deviation (the thesis's sigma_c)
+                         ///< standard deviation (the thesis's sigma_c), dimensionless; not
+                         ///< the 0-255 grey levels of MrfOptions::sigma_c
 };
 
 /// NRC: the range of the measured node maximising eq. (5.2),

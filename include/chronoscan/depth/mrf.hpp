@@ -46,7 +46,8 @@ struct MrfOptions {
   double lambda_data = 0.7;   ///< l_dat, eq. (5.8)
   double lambda_1st = 0.075;  ///< l_1st, eq. (5.9); 0 = no first-order term
   double lambda_2nd = 45.0;   ///< l_2nd, eq. (5.13); 0 = Diebel and Thrun's MRF
-  double sigma_c = 22.36;     ///< colour scale of eq. (5.10), in image units (0-255 images)
+  double sigma_c = 22.36;     ///< colour scale of eq. (5.10), in grey levels of a 0-255 image
+                              ///< (not the colour standard deviations of NrcOptions/LicOptions)
   // Laser sensor model, eq. (5.44): sigma_i = 1 - eta exp(-rho_i^2 / (2 sigma_l^2)), rho_i the
   // pixel distance from measured node i to the nearest image edge. eta = 0 turns it off.
   double eta = 0.0;      ///< in [0, 1]. The thesis's footnote gives eta = 0.1 "to almost
@@ -66,7 +67,8 @@ struct MrfOptions {
   std::size_t auto_cholesky_max = 20000;  ///< kAuto: largest problem factorised, pixels
   double cg_tolerance = 1e-6;             ///< CG solvers: stop at |A r - b| <= this * |b|
   int cg_max_iterations = 20000;          ///< kCg
-  unsigned threads = 0;                   ///< 0 = all cores (assembly, CG)
+  // Threads are not an option of the model: solve_mrf() takes them as an argument, as the
+  // interpolators do, and densify() passes DensifyParams::threads, the one setting.
   // kMultigrid's region coarse space (src/depth/region_deflation.hpp): the pixels split into
   // regions by the colour edges, the regions into square tiles, each tile contributing a
   // polynomial basis (1, x, y, xy: the 2nd-order prior's null space); its Galerkin solve
@@ -103,9 +105,9 @@ struct MrfResult {
 /// Solves the MRF for `image` (grey or RGB; its colours steer the weights) and the measured
 /// nodes (same size). With `camera`, the projective model; without, the affine one.
 /// Throws std::invalid_argument for invalid options, mismatched sizes, an empty image or no
-/// measured node.
+/// measured node. `threads`: assembly, CG and multigrid; 0 = all cores.
 MrfResult solve_mrf(const Image& image, const MeasuredNodes& nodes, const MrfOptions& options,
-                    const PinholeCamera* camera = nullptr);
+                    const PinholeCamera* camera = nullptr, unsigned threads = 0);
 
 /// Confidence sigma_i of each measured node under the sensor model of eq. (5.44).
 std::vector<double> sensor_model_confidence(const Image& image, const MeasuredNodes& nodes,

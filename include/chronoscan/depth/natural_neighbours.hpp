@@ -25,7 +25,8 @@ namespace chronoscan::depth {
 
 struct LicOptions {
   double sigma_c = 0.306;  ///< colour scale of eq. (5.5), in units of the image's colour
-                           ///< standard deviation, as NrcOptions::sigma_c (Fig. 5.21: 0.306)
+                           ///< standard deviation, as NrcOptions::sigma_c (Fig. 5.21: 0.306);
+                           ///< not the 0-255 grey levels of MrfOptions::sigma_c
 };
 
 struct PlicOptions {

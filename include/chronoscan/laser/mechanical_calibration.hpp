@@ -47,6 +47,9 @@ struct MechanicalCalibrationOptions {
                                      ///< under range noise); false = across the line (thesis)
   double end_trim_m = 0.2;           ///< leave out this much of each end of the wall stretch
   std::uint64_t seed = 1;
+
+  /// Empty if usable; else a message naming the first bad field ("starting mechanics: ...").
+  std::string validate() const;
 };
 
 struct MechanicalCalibrationResult {

@@ -34,6 +34,9 @@ struct TimingCalibrationOptions {
   bool refine = true;       ///< find the continuous offset
   double refine_tolerance_s = 1e-6;
   double consistency_cap_m = 0.1;  ///< distances beyond this count as this (outliers)
+
+  /// Empty if usable; else a message naming the first bad field.
+  std::string validate() const;
 };
 
 /// One point of the area-vs-offset curve (thesis fig. 3.6).

@@ -58,4 +58,8 @@ struct FloodExperimentResult {
 FloodExperimentResult run_flood_experiment(const FloodExperimentOptions& options,
                                            const std::atomic<bool>* stop = nullptr);
 
+/// The three-line report of `sync flood` (flood, server, good client; each ending in '\n').
+std::string flood_summary(const FloodExperimentOptions& options,
+                          const FloodExperimentResult& result);
+
 }  // namespace chronoscan::net

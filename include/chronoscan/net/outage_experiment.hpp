@@ -76,4 +76,11 @@ struct OutageExperimentResult {
 /// daemon or the temp dir cannot be set up.
 OutageExperimentResult run_outage_experiment(const OutageExperimentOptions& options);
 
+/// The reports of `sync outage`: the line announcing the run (before it), the table per
+/// phase with the client's counters (after it), and the JSON file with every sample.
+std::string outage_plan(const OutageExperimentOptions& options);
+std::string outage_report(const OutageExperimentResult& result);
+std::string outage_json(const OutageExperimentOptions& options,
+                        const OutageExperimentResult& result);
+
 }  // namespace chronoscan::net

@@ -89,8 +89,7 @@ class BatchLpEstimator final : public ClockEstimator {
   int128 p0_ = 0, p1_ = 0, p2_ = 0, den_ = 1;
 
   ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange
-  ServerTime last_recv_;
-  ServerTime last_send_;
+  ServerOrder order_;     ///< server readings of the last exchange used
 };
 
 }  // namespace chronoscan::sync

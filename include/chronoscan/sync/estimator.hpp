@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "chronoscan/sync/clock_model.hpp"
+#include "chronoscan/sync/reference_frame.hpp"
 #include "chronoscan/sync/time.hpp"
 
 namespace chronoscan::sync {
@@ -47,6 +48,37 @@ enum class SyncStatus : unsigned char {
 std::string_view to_string(SyncEvent e);
 std::string_view to_string(UpdateStatus s);
 std::string_view to_string(SyncStatus s);
+
+/// The server readings of the last exchange an estimator used (for the order check).
+struct ServerOrder {
+  ServerTime last_recv;
+  ServerTime last_send;
+  /// Whether e's server readings come before those already used.
+  bool precedes(const Exchange& e) const {
+    return e.server_recv < last_recv || e.server_send < last_send;
+  }
+  void advance(const Exchange& e) {
+    last_recv = e.server_recv;
+    last_send = e.server_send;
+  }
+};
+
+/// The outcome of admit_exchange: the exchange's points in the frame, or why not.
+struct Admission {
+  UpdateStatus status = UpdateStatus::kAccepted;
+  std::optional<ReferenceFrame::Points> points;  ///< set iff status is kAccepted
+  bool accepted() const { return status == UpdateStatus::kAccepted; }
+  /// What update() returns for a refused exchange.
+  UpdateResult refusal() const { return {status, SyncEvent::kNone}; }
+};
+
+/// The admit-an-exchange check the estimators share: kInvalid if the exchange is not causal
+/// (validate()), kOutOfOrder if `order` is given, the frame is set and the exchange's server
+/// readings precede the last used ones, kOutOfRange if its points do not fit the frame (the
+/// first exchange that fits becomes the frame's reference, ReferenceFrame::locate()).
+/// Nothing is committed: callers advance their ServerOrder once they use the exchange.
+Admission admit_exchange(ReferenceFrame& frame, const Exchange& e,
+                         const ServerOrder* order = nullptr);
 
 /// A mapped time with its confidence bound (infinity when no bound is available).
 template <class Time>

@@ -89,8 +89,7 @@ class KalmanEstimator final : public ClockEstimator {
   std::size_t outliers_ = 0;
 
   ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange; set iff initialised
-  ServerTime last_recv_;
-  ServerTime last_send_;
+  ServerOrder order_;     ///< server readings of the last exchange used
 };
 
 }  // namespace chronoscan::sync

@@ -89,8 +89,7 @@ class LeastSquaresEstimator final : public ClockEstimator {
   std::int64_t last_t2_ = 0;   ///< latest midpoint time in the fit (twice, relative)
 
   ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange
-  ServerTime last_recv_;
-  ServerTime last_send_;
+  ServerOrder order_;     ///< server readings of the last exchange used
 };
 
 }  // namespace chronoscan::sync

@@ -71,8 +71,7 @@ class MinRttMidpointEstimator final : public ClockEstimator {
   std::size_t count_ = 0;
 
   ReferenceFrame frame_;  ///< (server_recv, lower bound) of the first exchange
-  ServerTime last_recv_;
-  ServerTime last_send_;
+  ServerOrder order_;     ///< server readings of the last exchange used
 };
 
 }  // namespace chronoscan::sync
