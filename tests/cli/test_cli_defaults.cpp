@@ -3,9 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <regex>
 #include <string>
 
 #include "chronoscan/cloud/evaluation.hpp"
@@ -27,6 +27,23 @@ std::string run_help(const std::string& args) {
   return out;
 }
 
+/// The default `--help` shows for `flag` ("  --runs UINT=3000  ..." -> "3000"), or "" if none.
+/// (By hand: GCC 12's std::regex trips -Wmaybe-uninitialized under the sanitizer build.)
+std::string shown_default(const std::string& help, const std::string& flag) {
+  for (std::size_t at = help.find(flag + " "); at != std::string::npos;
+       at = help.find(flag + " ", at + 1)) {
+    if (at > 0 && help[at - 1] != ' ' && help[at - 1] != ',') continue;  // "--k" in "--k-max"
+    std::size_t i = at + flag.size() + 1;
+    while (i < help.size() &&
+           (std::isupper(static_cast<unsigned char>(help[i])) || help[i] == ' ' || help[i] == '.'))
+      ++i;  // the type ("FLOAT", "FLOAT ...")
+    if (i >= help.size() || help[i] != '=') continue;
+    const std::size_t end = help.find_first_of(" \n", i + 1);
+    return help.substr(i + 1, end == std::string::npos ? std::string::npos : end - i - 1);
+  }
+  return {};
+}
+
 }  // namespace
 
 TEST(CliDefaults, DepthDensifyHelpShowsDensifyParamsDefaults) {
@@ -35,10 +52,9 @@ TEST(CliDefaults, DepthDensifyHelpShowsDensifyParamsDefaults) {
   int checked = 0;
   for (const auto& info : chronoscan::depth::param_table()) {
     if (!info.flag) continue;
-    const std::regex re(std::string(info.flag) + " FLOAT=([^ ]+)");
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(help, m, re)) << info.flag << "\n" << help;
-    const double shown = std::stod(m[1].str()), field = info.field(defaults);
+    const std::string text = shown_default(help, info.flag);
+    ASSERT_FALSE(text.empty()) << info.flag << "\n" << help;
+    const double shown = std::stod(text), field = info.field(defaults);
     EXPECT_NEAR(shown, field, 1e-12 * std::fabs(field)) << info.flag;
     ++checked;
   }
@@ -48,13 +64,6 @@ TEST(CliDefaults, DepthDensifyHelpShowsDensifyParamsDefaults) {
 // ---- the other modules: a few flags each, compared with their Options structs ----
 
 namespace {
-
-/// The default `--help` shows for `flag` ("--runs UINT=3000" -> "3000"), or "" if none.
-std::string shown_default(const std::string& help, const std::string& flag) {
-  const std::regex re("(^|[ ,])" + flag + " [A-Z]+(?: \\.\\.\\.)?=([^ \\n]+)");
-  std::smatch m;
-  return std::regex_search(help, m, re) ? m[2].str() : std::string();
-}
 
 void expect_number(const std::string& help, const std::string& flag, double expected) {
   const std::string shown = shown_default(help, flag);
