@@ -103,17 +103,15 @@ struct PipelineArgs {
           cloud.viewpoints[i] = v;
         }
     }
-    const std::map<std::string, cc::OrientMode> modes{
-        {"none", cc::OrientMode::kNone},
-        {"viewpoint", cc::OrientMode::kViewpoint},
-        {"mst", cc::OrientMode::kMst},
-        {"mst+viewpoints", cc::OrientMode::kMstViewpoints},
-        {"auto", cloud.has_viewpoints() ? cc::OrientMode::kMstViewpoints : cc::OrientMode::kMst}};
-    const auto m = modes.find(orient);
-    if (m == modes.end())
+    const auto mode =
+        orient == "auto"
+            ? std::optional<cc::OrientMode>(cloud.has_viewpoints() ? cc::OrientMode::kMstViewpoints
+                                                                   : cc::OrientMode::kMst)
+            : cc::parse_orient_mode(orient);
+    if (!mode)
       throw Error("--orient must be none, viewpoint, mst or mst+viewpoints, not '" + orient + "'");
-    o.orientation.mode = m->second;
-    if ((m->second == cc::OrientMode::kViewpoint || m->second == cc::OrientMode::kMstViewpoints) &&
+    o.orientation.mode = *mode;
+    if ((*mode == cc::OrientMode::kViewpoint || *mode == cc::OrientMode::kMstViewpoints) &&
         !cloud.has_viewpoints())
       throw Error("--orient " + orient +
                   " needs viewpoints: per-point vx,vy,vz in the input or --viewpoint X,Y,Z");

@@ -347,4 +347,27 @@ OrientSummary orient_normals(const std::vector<Vec3>& centres, std::vector<Vec3>
   return sum;
 }
 
+namespace {
+struct OrientModeName {
+  OrientMode mode;
+  const char* name;
+};
+constexpr OrientModeName kOrientModeNames[] = {{OrientMode::kNone, "none"},
+                                               {OrientMode::kViewpoint, "viewpoint"},
+                                               {OrientMode::kMst, "mst"},
+                                               {OrientMode::kMstViewpoints, "mst+viewpoints"}};
+}  // namespace
+
+const char* orient_mode_name(OrientMode mode) {
+  for (const auto& n : kOrientModeNames)
+    if (n.mode == mode) return n.name;
+  return "?";
+}
+
+std::optional<OrientMode> parse_orient_mode(std::string_view name) {
+  for (const auto& n : kOrientModeNames)
+    if (name == n.name) return n.mode;
+  return std::nullopt;
+}
+
 }  // namespace chronoscan::cloud

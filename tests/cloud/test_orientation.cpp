@@ -390,3 +390,16 @@ TEST(OrientNormals, RepeatedOrientationIsStable) {
   const auto again = cc::orient_normals(t.centres, &t.normals, views, cc::OrientOptions{});
   EXPECT_EQ(again.flipped, 0u);
 }
+
+TEST(OrientModeNames, RoundTripAndRejectUnknown) {
+  using chronoscan::cloud::OrientMode;
+  for (auto m :
+       {OrientMode::kNone, OrientMode::kViewpoint, OrientMode::kMst, OrientMode::kMstViewpoints}) {
+    const auto back = chronoscan::cloud::parse_orient_mode(chronoscan::cloud::orient_mode_name(m));
+    ASSERT_TRUE(back.has_value());
+    EXPECT_EQ(*back, m);
+  }
+  EXPECT_FALSE(chronoscan::cloud::parse_orient_mode("auto").has_value());  // the CLI's choice
+  EXPECT_FALSE(chronoscan::cloud::parse_orient_mode("MST").has_value());
+  EXPECT_FALSE(chronoscan::cloud::parse_orient_mode("").has_value());
+}

@@ -38,7 +38,9 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "chronoscan/cloud/kdtree.hpp"
@@ -52,6 +54,11 @@ enum class OrientMode {
   kMst,           ///< Hoppe: propagate along an MST of the Riemannian graph
   kMstViewpoints  ///< the thesis: MST with viewpoint pseudo-nodes, eq. (2.3)
 };
+
+/// The name table: "none", "viewpoint", "mst", "mst+viewpoints" (the CLI's --orient).
+const char* orient_mode_name(OrientMode mode);
+/// nullopt for an unknown name.
+std::optional<OrientMode> parse_orient_mode(std::string_view name);
 
 struct OrientOptions {
   OrientMode mode = OrientMode::kMstViewpoints;
