@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
 # Fetches the real point clouds, meshes and images with ground truth used by chronoscan::cloud
-# and chronoscan::depth, from
-# Debian's archive only (see data/README.md for what each file is and its licence):
+# and chronoscan::depth, and the chessboard images with their reference intrinsics used by
+# chronoscan::calib, from Debian's archive only (see data/README.md for what each file is and
+# its licence):
 #
 #   bash data/fetch.sh            # into data/cache/ (or $CHRONOSCAN_DATA_DIR)
 #   bash data/fetch.sh --training # also the depth module's training image (Middlebury
-#                                 # Aloe from opencv-doc, a 96 MB download), for depth tune
+#                                 # Aloe, also from opencv-doc), for depth tune
 #
-# apt-get download libcgal-demo python3-pcl python3-skimage, dpkg -x, then the files are copied to
-# <cache>/real/ under stable names and checked against the sha256 sums below. Idempotent:
-# files already present with the right sum are kept and nothing is downloaded. Works as
-# root or not (as root, a missing package list is fetched with apt-get update). Exits
-# non-zero with a message on any failure.
+# apt-get download libcgal-demo python3-pcl python3-skimage opencv-doc (96 MB), then the files
+# are copied out of the packages to <cache>/real/ under stable names and checked against the
+# sha256 sums below. Idempotent: files already present with the right sum are kept and nothing
+# is downloaded. Works as root or not (as root, a missing package list is fetched with apt-get
+# update). Exits non-zero with a message on any failure.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -29,10 +30,26 @@ files=(
   "motorcycle_left.png|python3-skimage|usr/lib/python3/dist-packages/skimage/data/motorcycle_left.png|db18e9c4157617403c3537a6ba355dfeafe9a7eabb6b9b94cb33f6525dd49179"
   "motorcycle_disp.npz|python3-skimage|usr/lib/python3/dist-packages/skimage/data/motorcycle_disp.npz|2e49c8cebff3fa20359a0cc6880c82e1c03bbb106da81a177218281bc2f113d7"
   "table_scene_mug_stereo_textured.pcd|python3-pcl|usr/share/doc/python3-pcl/examples/pcldata/tutorials/table_scene_mug_stereo_textured.pcd|1a79fe07ce50023699f2b7a1bae37f18174b2495619bf7839d962ac282249334"
+  # OpenCV's chessboard samples (9x6 inner corners, 640x480; opencv-doc has no left10.jpg) and
+  # the intrinsics that OpenCV's calibration sample computed from them, for chronoscan::calib.
+  "calib/left01.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left01.jpg|9621899098adffa1440c8264606bb7be535ccfd9ad126ae8e0bd9b0c5a5b8676"
+  "calib/left02.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left02.jpg|052e700bbcc865c112958ec2ea105cb1bce4deca50ac8d6efae13adca9df7a2c"
+  "calib/left03.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left03.jpg|c85b9426c3d8fcf161e1e727356105091009c3fd0b1b1a65bc2da91fea2724d2"
+  "calib/left04.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left04.jpg|b490599dccfbfe5eb56d33363415b02227a9548ab8c9b8e7b05d3580e97266d9"
+  "calib/left05.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left05.jpg|40bab8934fa76f82ec614a7fd0e6ebb4d9f74391d5e8b0c6f2f0ed6080c6c4de"
+  "calib/left06.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left06.jpg|1cb164db61b3bd52f58a7e9340bb27c5e0278895bc80b6f292fba5cf9bccc4a1"
+  "calib/left07.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left07.jpg|d2211fe9f971646b6ff88ed93a4f0d3f443741eb2894095cba15caade7c8c6e4"
+  "calib/left08.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left08.jpg|f7a0737894812a28243af5b409c5689f4fadfe7610958b8ca5fc79aec2f2cd1b"
+  "calib/left09.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left09.jpg|753939bc62d093c001d9118e989bef2b887f1b2f9ac03603df915a8b85aa81d3"
+  "calib/left11.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left11.jpg|e736ace3d515c94c547009c3c10d818c81506ed7059cb31123749b9cc3f94ee8"
+  "calib/left12.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left12.jpg|04bdd78b3b507fe0551aa7062a3ffd94846a147ee2bea7fb38082c720bdbe231"
+  "calib/left13.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left13.jpg|2637fb6dd5e557f4fadb06b353a453eb0b9223f4671f6f572f815302bc4a70b3"
+  "calib/left14.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/left14.jpg|d4c032971dd7b859f9d6aed5090c9888bd8039b82e0604bee5bfe05444fce834"
+  "calib/left_intrinsics.yml|opencv-doc|usr/share/doc/opencv-doc/examples/data/left_intrinsics.yml|93a35a94eaaa63afba5128292cf2800fce3e783eba12a69e3d3731360d594684"
 )
 
 # The training image of `chronoscan depth tune` (a different scene from the test images, as
-# sec. 5.8 insists), only with --training: opencv-doc is large and the tests do not need it.
+# sec. 5.8 insists), only with --training: the tests do not need it.
 training=(
   "aloe_left.jpg|opencv-doc|usr/share/doc/opencv-doc/examples/data/aloeL.jpg|cce5736808efe80d9f04b118dbb978c344d4345672b332718c3e039a3eeb8eee"
   "aloe_disp.png|opencv-doc|usr/share/doc/opencv-doc/examples/data/aloeGT.png|39ce4f3cb48d797d1091c5152f93361d8104298c337f8a1c134d87dda3442c04"
@@ -42,7 +59,7 @@ die() { echo "data/fetch.sh: $*" >&2; exit 1; }
 for arg in "$@"; do
   case $arg in
     --training) files+=("${training[@]}") ;;
-    -h | --help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,15p' "$0"; exit 0 ;;
     *) die "unknown argument '$arg' (--training or nothing)" ;;
   esac
 done
@@ -78,16 +95,37 @@ download() {  # package
   die "apt-get download $pkg failed (no package lists? run 'apt-get update' as root)"
 }
 
+# Plain members (no '!') come straight out of each package's data tarball, all of one
+# package's in one pass into a staging directory (no full unpack: opencv-doc is a gigabyte
+# of HTML, and each pass over its tarball takes seconds).
+stage=$cache/debs/members
+rm -rf "$stage"
+trap 'rm -rf "$stage"' EXIT
+declare -A staged=()
+for entry in "${missing[@]}"; do
+  IFS='|' read -r name pkg path sum <<<"$entry"
+  [[ $path == *'!'* || -n ${staged[$pkg]:-} ]] && continue
+  staged[$pkg]=1
+  download "$pkg"
+  deb=$(compgen -G "$cache/debs/${pkg}_*.deb" | head -n 1)
+  members=()
+  for e in "${missing[@]}"; do
+    IFS='|' read -r _ p m _ <<<"$e"
+    [[ $p == "$pkg" && $m != *'!'* ]] && members+=("./$m")
+  done
+  mkdir -p "$stage/$pkg"
+  # tar fails when a member is missing; that is reported per file below.
+  dpkg-deb --fsys-tarfile "$deb" | tar -x -C "$stage/$pkg" "${members[@]}" 2>/dev/null || true
+done
+
 for entry in "${missing[@]}"; do
   IFS='|' read -r name pkg path sum <<<"$entry"
   download "$pkg"
   deb=$(compgen -G "$cache/debs/${pkg}_*.deb" | head -n 1)
-  tmp=$real/.$name.tmp
+  mkdir -p "$(dirname "$real/$name")"
+  tmp=$(dirname "$real/$name")/.$(basename "$name").tmp
   if [[ $path != *'!'* ]]; then
-    # One member, straight out of the package's data tarball (no full unpack: opencv-doc
-    # is a gigabyte of HTML).
-    dpkg-deb --fsys-tarfile "$deb" | tar -xO "./$path" >"$tmp" 2>/dev/null ||
-      { rm -f "$tmp"; die "$pkg has no $path"; }
+    mv "$stage/$pkg/$path" "$tmp" 2>/dev/null || die "$pkg has no $path"
   fi
   tree=$cache/debs/$pkg
   if [[ $path == *'!'* && ! -d $tree ]]; then

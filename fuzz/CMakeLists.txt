@@ -5,7 +5,10 @@ endif()
 # Each entry is <target>:<module>, the library whose parser the target drives.
 foreach(entry fuzz_exchange_csv:sync fuzz_estimators:sync fuzz_native_packet:net
               fuzz_ntp_packet:net fuzz_ntp_keys:net fuzz_ply:cloud fuzz_pcd:cloud fuzz_text_cloud:cloud
-              fuzz_depth_inputs:depth fuzz_laser_log:laser fuzz_laser_scene:laser)
+              fuzz_depth_inputs:depth fuzz_laser_log:laser fuzz_laser_scene:laser
+              fuzz_calib_target:calib
+              fuzz_region_seeds:calib
+              fuzz_camera_yaml:camera)
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 target)
   list(GET parts 1 module)

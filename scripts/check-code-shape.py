@@ -18,7 +18,9 @@ import re
 import sys
 
 MAX_FUNCTION_LINES = 150
-MAX_APP_LINES = 3000
+# About 600 lines per command family (sync + net, cloud, depth, laser, calib): issue 14 brought
+# five families to 2 880 lines; calib's seven commands added about 600.
+MAX_APP_LINES = 4000
 ROOTS = ("include", "src", "apps")
 # Parsers whose body is a table of cases, allowed to be longer: "path:function" -> reason.
 TABLE_LIKE = {}

@@ -13,6 +13,7 @@ PACKAGES=(
   libsuitesparse-dev                             # dense range: CHOLMOD sparse Cholesky
   libopencv-contrib-dev                          # dense range: the OpenCV ximgproc peers
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev  # dense range: Delaunay, natural neighbours
+  libopencv-dev libceres-dev                     # laser-camera calibration: chessboards (OpenCV), Levenberg-Marquardt (Ceres)
   clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
   python3                                        # the code-shape and documentation checks
 )

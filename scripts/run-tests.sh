@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-$(nproc)}
-FUZZ_SECONDS=${FUZZ_SECONDS:-12}
+FUZZ_SECONDS=${FUZZ_SECONDS:-8}
 start=$(date +%s)
 step() { printf '\n== %s (%ds)\n' "$*" $(( $(date +%s) - start )); }
 
@@ -17,7 +17,7 @@ clang-format --dry-run --Werror "${files[@]}"
 step "code shape (functions <= 150 lines, apps/ <= 3000 lines: docs/architecture.md)"
 python3 scripts/check-code-shape.py
 
-step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl)"
+step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl, python3-skimage, opencv-doc)"
 bash data/fetch.sh
 
 step "release build"

@@ -69,6 +69,27 @@ chronoscan_library(laser SOURCES ${CHRONOSCAN_LASER_SOURCES}
                    DEPS Eigen3::Eigen chronoscan::cloud chronoscan::common
                    PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json fmt::fmt)
 
+# The camera (thesis ch. 4): OpenCV's pinhole + distortion model, intrinsics files (OpenCV and
+# ROS camera_info YAML), rectification and the camera simulator. depth's Image in the headers.
+file(GLOB CHRONOSCAN_CAMERA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/camera/*.cpp)
+chronoscan_library(camera SOURCES ${CHRONOSCAN_CAMERA_SOURCES}
+                   DEPS Eigen3::Eigen chronoscan::depth chronoscan::common
+                   PRIVATE_DEPS Threads::Threads)
+
+# Laser-camera calibration (thesis sec. 4.2, app. E): the truncated-pyramid target in laser
+# data and images, the extrinsics, the chessboard plane method (the peer), intrinsics from
+# chessboards, simulated sessions and their evaluation. Ceres (Debian: libceres-dev) for the
+# Levenberg-Marquardt fits, OpenCV (libopencv-dev) for chessboards, both privately.
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
+file(GLOB CHRONOSCAN_CALIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/calib/*.cpp)
+chronoscan_library(calib SOURCES ${CHRONOSCAN_CALIB_SOURCES}
+                   DEPS Eigen3::Eigen chronoscan::camera chronoscan::laser chronoscan::cloud
+                        chronoscan::depth chronoscan::common
+                   PRIVATE_DEPS Ceres::ceres opencv_core opencv_imgproc opencv_calib3d
+                                Threads::Threads nlohmann_json::nlohmann_json fmt::fmt)
+target_include_directories(chronoscan_calib SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
 # Pictures for reports, the demo and the CLI: SVG line/scatter plots, a software mesh and
 # point renderer (PNG via libpng). The cloud module's mesh and point types in the headers.
 find_package(PNG REQUIRED)
@@ -84,7 +105,7 @@ file(GLOB CHRONOSCAN_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS
 if(CHRONOSCAN_EXPERIMENTS_SOURCES)
   chronoscan_library(experiments SOURCES ${CHRONOSCAN_EXPERIMENTS_SOURCES}
                      DEPS chronoscan::sync chronoscan::net chronoscan::cloud chronoscan::depth
-                          chronoscan::laser chronoscan::plot chronoscan::common
-                          nlohmann_json::nlohmann_json
+                          chronoscan::laser chronoscan::plot chronoscan::camera chronoscan::calib
+                          chronoscan::common nlohmann_json::nlohmann_json
                      PRIVATE_DEPS fmt::fmt Threads::Threads)
 endif()

@@ -24,6 +24,14 @@ chronoscan_module_tests(cloud)
 chronoscan_module_tests(depth JPEG::JPEG)  # the JPEG test encodes its inputs with libjpeg
 chronoscan_module_tests(laser)
 chronoscan_module_tests(plot)
+# OpenCV is the camera tests' independent oracle (projectPoints, undistortPoints, remap,
+# FileStorage); the camera library itself does not link it.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
+chronoscan_module_tests(camera opencv_core opencv_imgproc opencv_calib3d)
+if(TARGET chronoscan-tests-camera)
+  target_include_directories(chronoscan-tests-camera SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+endif()
+chronoscan_module_tests(calib)
 if(TARGET chronoscan_experiments)
   chronoscan_module_tests(experiments)
 endif()
@@ -35,9 +43,11 @@ if(TARGET chronoscan)
   file(GLOB CHRONOSCAN_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
   chronoscan_executable(chronoscan-tests-cli SOURCES ${CHRONOSCAN_CLI_TESTS}
                         DEPS chronoscan::cloud chronoscan::depth chronoscan::laser chronoscan::net
-                             chronoscan::sync GTest::gtest GTest::gtest_main
+                             chronoscan::sync chronoscan::camera chronoscan::calib
+                             GTest::gtest GTest::gtest_main
                              nlohmann_json::nlohmann_json)
   target_compile_definitions(chronoscan-tests-cli PRIVATE CHRONOSCAN_CLI="$<TARGET_FILE:chronoscan>")
+  target_include_directories(chronoscan-tests-cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   add_dependencies(chronoscan-tests-cli chronoscan)
   if(TARGET chronoscan_net)
     # Sends a datagram from any source (port 0, broadcast) through a raw socket, for the

@@ -2,7 +2,8 @@
 // Stage 1: clock synchronisation with TICSync+ against its peers. Stage 2: the time
 // service live on loopback. Stage 3: surface reconstruction of the Stanford bunny.
 // Stage 4: dense range from sparse laser and an image on Middlebury Motorcycle. Stage 5:
-// the nodding laser, calibrated, its cloud reconstructed as a surface. The stages live in
+// the nodding laser, calibrated, its cloud reconstructed as a surface. Stage 6: the
+// laser-camera calibration with the truncated-pyramid target. The stages live in
 // chronoscan::experiments; this prints their reports and writes summary.json.
 #include "demo.hpp"
 
@@ -12,6 +13,7 @@
 
 #include "chronoscan/common/atomic_file.hpp"
 #include "chronoscan/common/process.hpp"
+#include "chronoscan/experiments/calib_stage.hpp"
 #include "chronoscan/experiments/cloud_stage.hpp"
 #include "chronoscan/experiments/depth_stage.hpp"
 #include "chronoscan/experiments/laser_stage.hpp"
@@ -35,6 +37,8 @@ struct DemoCli {
   ex::DepthStageOptions depth_options;
   bool laser = true;
   ex::LaserStageOptions laser_options;
+  bool calib = true;
+  ex::CalibStageOptions calib_options;
 };
 
 // Prints the stage's report and files its summary.
@@ -80,7 +84,16 @@ void write_readme(common::StagedDirectory& dir) {
       "seen from the side: doubled surfaces before\n"
       "- `laser_calibration.json` - the calibration file; `laser_cloud.ply` - the calibrated "
       "cloud with per-point time and sensor origin\n"
-      "- `laser_mesh.ply`, `laser_mesh.png` - that cloud reconstructed by stage 3's pipeline\n");
+      "- `laser_mesh.ply`, `laser_mesh.png` - that cloud reconstructed by stage 3's pipeline\n\n"
+      "Stage 6, laser-camera calibration (thesis sec. 4.2, docs/calib.md):\n\n"
+      "- `calib_errors.svg` - every corner's reprojection error, training and test poses, with "
+      "1-sigma ellipses (fig. 4.17)\n"
+      "- `calib_extrinsics.json` - T_camera_laser and its covariance; `calib_pose00.png` - pose "
+      "0's image\n"
+      "- `calib_classified.ply` - pose 0's laser points coloured by plane (fig. 4.14); "
+      "`calib_coloured.ply` - its capture coloured from the image (fig. 4.18)\n"
+      "- `calib_real_intrinsics.yaml` - intrinsics from OpenCV's chessboard samples (with "
+      "data/fetch.sh)\n");
 }
 
 void run_demo(DemoCli a) {
@@ -108,16 +121,21 @@ void run_demo(DemoCli a) {
     a.laser_options.seed = seed;
     show(ex::run_laser_stage(a.laser_options, dir, &log), "laser", summary);
   }
+  if (a.calib) {
+    a.calib_options.spec.seed = seed;
+    show(ex::run_calib_stage(a.calib_options, dir, &log), "calib", summary);
+  }
   common::write_file_atomically(dir.path("summary.json"), summary.dump(2) + "\n");
   write_readme(dir);
   dir.commit();
   fmt::print(
       "\nWrote {}/: summary.json, sync_corridor.svg, sync_error.svg, sync_exchanges.csv, "
-      "sync_truth.csv, sync_ticsync_estimates.csv{}{}{}{}\n",
+      "sync_truth.csv, sync_ticsync_estimates.csv{}{}{}{}{}\n",
       a.out, a.live.seconds > 0 ? ", live_error.svg, live/" : "",
       cloud ? ", cloud_bunny_mesh.ply, cloud_bunny.png" : "",
       depth ? ", depth_errors.png, depth_ranges.png, depth_mrf2.pfm" : "",
-      a.laser ? ", laser_*.png, laser_area_curve.svg, laser_cloud.ply, laser_mesh.ply" : "");
+      a.laser ? ", laser_*.png, laser_area_curve.svg, laser_cloud.ply, laser_mesh.ply" : "",
+      a.calib ? ", calib_errors.svg, calib_extrinsics.json, calib_*.ply" : "");
 }
 
 }  // namespace
@@ -137,6 +155,7 @@ void add_demo_command(CLI::App& app) {
       ->capture_default_str();
   c->add_flag("!--no-depth", a->depth, "skip the dense-range stage");
   c->add_flag("!--no-laser", a->laser, "skip the nodding-laser stage");
+  c->add_flag("!--no-calib", a->calib, "skip the laser-camera calibration stage");
   c->add_option("--laser-offset-ms", a->laser_options.timing_offset_ms,
                 "true timing offset of the nodding-laser stage's capture [ms]")
       ->capture_default_str();

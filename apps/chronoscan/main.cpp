@@ -4,6 +4,7 @@
 #include <exception>
 #include <string>
 
+#include "calib_commands.hpp"
 #include "cli_util.hpp"
 #include "cloud_commands.hpp"
 #include "demo.hpp"
@@ -50,6 +51,7 @@ int main(int argc, char** argv) {
   chronoscan::cli::add_cloud_commands(app);
   chronoscan::cli::add_depth_commands(app);
   chronoscan::cli::add_laser_commands(app);
+  chronoscan::cli::add_calib_commands(app);
   chronoscan::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);

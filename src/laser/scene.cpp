@@ -62,6 +62,32 @@ void cast_rectangle(const Rectangle& r, const Vec3& o, const Vec3& d, double min
   if (a >= 0 && a <= 1 && b >= 0 && b <= 1) best = t;
 }
 
+/// Twice the area vector of a polygon (Newell's method): normal to its plane, following the
+/// vertices' winding.
+Vec3 newell_normal(const std::vector<Vec3>& v) {
+  Vec3 n = Vec3::Zero();
+  for (std::size_t i = 0; i < v.size(); ++i) n += v[i].cross(v[(i + 1) % v.size()]);
+  return n;
+}
+
+void cast_polygon(const Polygon& poly, const Vec3& o, const Vec3& d, double min_t, double& best) {
+  const std::vector<Vec3>& v = poly.vertices;
+  if (v.size() < 3) return;
+  const Vec3 n = newell_normal(v);
+  const double denom = n.dot(d);
+  if (denom * denom < kParallel * kParallel * n.squaredNorm()) return;
+  const double t = n.dot(v[0] - o) / denom;
+  if (!(t > min_t && t <= best)) return;
+  // Convex: the hit is inside when it lies on the inner (left, about n) side of every edge.
+  const Vec3 q = o + t * d;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Vec3& a = v[i];
+    const Vec3& b = v[(i + 1) % v.size()];
+    if (n.dot((b - a).cross(q - a)) < 0) return;
+  }
+  best = t;
+}
+
 // The slab test in the box's own frame (turned by yaw about +z).
 /// False if the ray (unit d) surely misses the sphere |p - c| <= r within (min_t, best].
 inline bool may_hit_sphere(const Vec3& c, double r2, const Vec3& o, const Vec3& d, double min_t,
@@ -212,10 +238,38 @@ std::optional<double> raycast(const Scene& scene, const Vec3& origin, const Vec3
   double best = std::nextafter(max_t, kInf);
   for (const Plane& p : scene.planes) cast_plane(p, origin, direction, min_t, best);
   for (const Rectangle& r : scene.rectangles) cast_rectangle(r, origin, direction, min_t, best);
+  for (const Polygon& p : scene.polygons) cast_polygon(p, origin, direction, min_t, best);
   for (const Box& b : scene.boxes) cast_box(b, origin, direction, min_t, best);
   for (const Cylinder& c : scene.cylinders) cast_cylinder(c, origin, direction, min_t, best);
   if (!(best <= max_t) || std::isinf(best)) return std::nullopt;
   return best;
+}
+
+std::string polygon_problem(const Polygon& polygon) {
+  const std::vector<Vec3>& v = polygon.vertices;
+  if (v.size() < 3) return "a polygon needs at least 3 vertices, found " + std::to_string(v.size());
+  for (const Vec3& p : v)
+    if (!p.allFinite()) return "a polygon vertex is not finite";
+  Vec3 lo = v[0], hi = v[0];
+  for (const Vec3& p : v) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double size = (hi - lo).norm();
+  const Vec3 area2 = newell_normal(v);
+  if (!(size > 0) || !std::isfinite(size) || !(area2.norm() > 1e-12 * size * size))
+    return "the polygon is degenerate (zero area)";
+  const Vec3 n = area2.normalized();
+  const double tol = 1e-9 * size;
+  for (const Vec3& p : v)
+    if (std::abs(n.dot(p - v[0])) > tol) return "the polygon is not planar";
+  // Convex (and simple): every vertex on the inner side of every edge.
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Vec3 e = v[(i + 1) % v.size()] - v[i];
+    for (const Vec3& p : v)
+      if (n.dot(e.cross(p - v[i])) < -tol * size) return "the polygon is not convex";
+  }
+  return {};
 }
 
 Scene builtin_scene(std::string_view name) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "chronoscan/common/atomic_file.hpp"
@@ -19,6 +20,7 @@ using detail::split_ws;
 using detail::trim;
 
 constexpr std::size_t kMaxPrimitives = 100000;
+constexpr std::size_t kMaxPolygonVertices = 1000;
 constexpr const char* kSceneMagic = "chronoscan-scene";
 
 class SceneParser {
@@ -122,6 +124,19 @@ class SceneParser {
       const Vec3 u = (r.edge_u / mu).normalized(), w = (r.edge_v / mv).normalized();
       if (!(u.cross(w).norm() > 1e-12)) fail("rect: edges u and v are parallel");
       scene.rectangles.push_back(r);
+    } else if (kind == "polygon") {
+      const std::size_t n = tok.size() - 1;
+      if (n < 9 || n % 3 != 0)
+        fail("polygon expects x y z for each of at least 3 vertices, found " + std::to_string(n) +
+             " numbers");
+      if (n / 3 > kMaxPolygonVertices)
+        fail("polygon: too many vertices (limit " + std::to_string(kMaxPolygonVertices) + ")");
+      const auto v = numbers(tok, n);
+      Polygon poly;
+      for (std::size_t i = 0; i < n; i += 3) poly.vertices.emplace_back(v[i], v[i + 1], v[i + 2]);
+      const std::string problem = polygon_problem(poly);
+      if (!problem.empty()) fail("polygon: " + problem);
+      scene.polygons.push_back(std::move(poly));
     } else if (kind == "box") {
       const auto v = numbers(tok, 7);
       Box b;
@@ -142,7 +157,8 @@ class SceneParser {
       if (!(c.z_min < c.z_max)) fail("cylinder: z_min must be < z_max");
       scene.cylinders.push_back(c);
     } else {
-      fail("unknown primitive " + quote(kind) + " (expected name, plane, rect, box or cylinder)");
+      fail("unknown primitive " + quote(kind) +
+           " (expected name, plane, rect, polygon, box or cylinder)");
     }
   }
 
@@ -178,6 +194,11 @@ std::string format_scene(const Scene& scene) {
   for (const Plane& p : scene.planes) out += "plane " + vec(p.normal) + " " + num(p.offset) + "\n";
   for (const Rectangle& r : scene.rectangles)
     out += "rect " + vec(r.corner) + " " + vec(r.edge_u) + " " + vec(r.edge_v) + "\n";
+  for (const Polygon& p : scene.polygons) {
+    out += "polygon";
+    for (const Vec3& v : p.vertices) out += " " + vec(v);
+    out += "\n";
+  }
   for (const Box& b : scene.boxes)
     out += "box " + vec(b.center) + " " + vec(b.half_size) + " " + num(b.yaw_deg) + "\n";
   for (const Cylinder& c : scene.cylinders)

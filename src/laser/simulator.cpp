@@ -61,6 +61,10 @@ std::string validate_scene(const Scene& s) {
         r.edge_u.cross(r.edge_v).norm() < 1e-12)
       return "scene.rectangles[" + std::to_string(i) + "] needs finite, non-parallel edges";
   }
+  for (std::size_t i = 0; i < s.polygons.size(); ++i) {
+    const std::string problem = polygon_problem(s.polygons[i]);
+    if (!problem.empty()) return "scene.polygons[" + std::to_string(i) + "]: " + problem;
+  }
   for (std::size_t i = 0; i < s.boxes.size(); ++i) {
     const Box& b = s.boxes[i];
     if (!b.center.allFinite() || !b.half_size.allFinite() || !finite(b.yaw_deg) ||

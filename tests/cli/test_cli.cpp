@@ -18,40 +18,20 @@
 
 #include "chronoscan/cloud/io.hpp"
 #include "chronoscan/cloud/mesh.hpp"
+#include "support/cli_run.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
-
-// Runs a shell command line; its stdout and exit status.
-Result run_shell(const std::string& cmd) {
-  Result r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = ::pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using chronoscan::testing::run_shell;
+using chronoscan::testing::slurp;
+using Result = chronoscan::testing::CliRun;
 
 // Runs the CLI with `args` (a shell-quoted string) in `dir`; stderr joins stdout.
 Result run(const std::string& args, const fs::path& dir) {
-  return run_shell("cd '" + dir.string() + "' && '" CHRONOSCAN_CLI "' " + args + " 2>&1");
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return chronoscan::testing::run_in(CHRONOSCAN_CLI, args, dir);
 }
 
 class Cli : public ::testing::Test {

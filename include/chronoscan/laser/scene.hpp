@@ -1,6 +1,6 @@
-// Scenes for the simulator: planes, rectangles, boxes and vertical cylinders, in the world
-// frame (z up), with ray casting. Built-ins: "room" (the calibration room of thesis
-// fig. 3.4: floor, a flat wall ahead and a ceiling, side walls) and "street" (road,
+// Scenes for the simulator: planes, rectangles, convex polygons, boxes and vertical
+// cylinders, in the world frame (z up), with ray casting. Built-ins: "room" (the calibration room
+// of thesis fig. 3.4: floor, a flat wall ahead and a ceiling, side walls) and "street" (road,
 // pavements, building fronts, parked cars, lamp posts). Text format: docs/laser-formats.md, "Scene
 // files".
 #pragma once
@@ -31,6 +31,15 @@ struct Rectangle {
   Vec3 edge_u{1, 0, 0};
   Vec3 edge_v{0, 1, 0};
 };
+/// A convex planar polygon (a face of the calibration target, thesis fig. 4.10): at least 3
+/// vertices in order around its boundary (either way round), all in one plane, convex.
+struct Polygon {
+  std::vector<Vec3> vertices;
+};
+/// Empty if `polygon` is usable (>= 3 finite vertices, not degenerate, planar and convex to
+/// 1e-9 of its size); else a message saying what is wrong.
+std::string polygon_problem(const Polygon& polygon);
+
 /// A solid box: centre, half sizes along its own axes, turned by yaw about +z.
 struct Box {
   Vec3 center{0, 0, 0};
@@ -50,9 +59,10 @@ struct Scene {
   std::vector<Rectangle> rectangles;
   std::vector<Box> boxes;
   std::vector<Cylinder> cylinders;
+  std::vector<Polygon> polygons{};  ///< last, so that older aggregate initialisers still hold
 
   std::size_t primitive_count() const {
-    return planes.size() + rectangles.size() + boxes.size() + cylinders.size();
+    return planes.size() + rectangles.size() + polygons.size() + boxes.size() + cylinders.size();
   }
 };
 
