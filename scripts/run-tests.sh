@@ -14,7 +14,7 @@ step "format check (clang-format)"
 mapfile -t files < <(git ls-files '*.cpp' '*.hpp' 2>/dev/null || find include src apps tests bench fuzz -name '*.[ch]pp')
 clang-format --dry-run --Werror "${files[@]}"
 
-step "code shape (functions <= 150 lines, apps/ <= 3000 lines: docs/architecture.md)"
+step "code shape (functions <= 150 lines, apps/ <= 4000 lines: docs/architecture.md)"
 python3 scripts/check-code-shape.py
 
 step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl, python3-skimage, opencv-doc)"
