@@ -29,6 +29,7 @@ endif()
 if(CHRONOSCAN_BUILD_BENCH)
   add_subdirectory(bench)
   add_subdirectory(bench/peers/depth)  # OpenCV peers of chronoscan::depth, if OpenCV is found
+  add_subdirectory(bench/peers/icp)  # Open3D ICP peers of the motion correction, if found
 endif()
 if(CHRONOSCAN_BUILD_FUZZ)
   add_subdirectory(fuzz)
@@ -41,6 +42,9 @@ if(TARGET chronoscan)
   add_dependencies(chronoscan-demo-programs chronoscan)
   if(TARGET chronoscan-depth-peers)
     add_dependencies(chronoscan-demo-programs chronoscan-depth-peers)
+  endif()
+  if(TARGET chronoscan-icp-peers)
+    add_dependencies(chronoscan-demo-programs chronoscan-icp-peers)
   endif()
 endif()
 

@@ -8,6 +8,9 @@ if(CHRONOSCAN_SANITIZE)
   target_compile_options(chronoscan_project_options INTERFACE
     -fsanitize=${CHRONOSCAN_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(chronoscan_project_options INTERFACE -fsanitize=${CHRONOSCAN_SANITIZE})
+  # Tests that trim their work under the sanitizers test this (GCC and clang disagree on
+  # which predefined macro says so).
+  target_compile_definitions(chronoscan_project_options INTERFACE CHRONOSCAN_SANITIZED=1)
 endif()
 
 if(CHRONOSCAN_BUILD_FUZZ)

@@ -13,6 +13,12 @@
 # sha256 sums below. Idempotent: files already present with the right sum are kept and nothing
 # is downloaded. Works as root or not (as root, a missing package list is fetched with apt-get
 # update). Exits non-zero with a message on any failure.
+#
+# Then the real 2D SICK scans of chronoscan::laser: MRPT rawlogs from mrpt-common (9 MB),
+# read with MRPT's own library by data/mrpt_scans.cpp (built here with data/mrpt/, needs
+# libmrpt-obs-dev and cmake) into <cache>/real/mrpt/<name>.scans.csv and .odometry.csv.
+# Without libmrpt-obs-dev this part alone is skipped, with a note (scripts/install-deps.sh
+# installs it).
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -59,7 +65,7 @@ die() { echo "data/fetch.sh: $*" >&2; exit 1; }
 for arg in "$@"; do
   case $arg in
     --training) files+=("${training[@]}") ;;
-    -h | --help) sed -n '2,15p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,21p' "$0"; exit 0 ;;
     *) die "unknown argument '$arg' (--training or nothing)" ;;
   esac
 done
@@ -69,19 +75,9 @@ done
 
 sum_ok() { [[ -f $1 ]] && [[ $(sha256sum "$1" | cut -d' ' -f1) == "$2" ]]; }
 
-missing=()
-for entry in "${files[@]}"; do
-  IFS='|' read -r name pkg path sum <<<"$entry"
-  sum_ok "$real/$name" "$sum" || missing+=("$entry")
-done
-if [[ ${#missing[@]} -eq 0 ]]; then
-  echo "data/fetch.sh: all ${#files[@]} files present in $real"
-  exit 0
-fi
-
-mkdir -p "$cache/debs" "$real" || die "cannot create $cache"
 download() {  # package
   local pkg=$1
+  mkdir -p "$cache/debs" || die "cannot create $cache/debs"
   if compgen -G "$cache/debs/${pkg}_*.deb" >/dev/null; then return 0; fi
   if (cd "$cache/debs" && apt-get download "$pkg" >/dev/null 2>"$cache/debs/$pkg.log"); then
     return 0
@@ -94,6 +90,87 @@ download() {  # package
   cat "$cache/debs/$pkg.log" >&2
   die "apt-get download $pkg failed (no package lists? run 'apt-get update' as root)"
 }
+
+# The MRPT rawlogs (real SICK LMS scans with wheel odometry, docs/laser-formats.md "2D scan
+# files"): name|path in mrpt-common|sha256 of the rawlog.
+mrpt_logs=(
+  "telecom_faculty|usr/share/mrpt/datasets/2006-01ENE-21-SENA_Telecom Faculty_one_loop_only.rawlog|23137dedc3d694976de922d2f7e8c9878d6036bd5ba5ed52ef8d1bc57372e49d"
+  "uwb_localization|usr/share/mrpt/datasets/uwb_ro-localization_demo.rawlog|9f33f90414f1ee5b66ae5d36de55813217079a1ea1c7e10360a256dc691930e7"
+)
+
+# Converts them again when a rawlog, an output or the converter (its sources' sum is kept in
+# <cache>/real/mrpt/converter.sha256) changed; skips with a note without libmrpt-obs-dev.
+fetch_mrpt_scans() {
+  local out=$real/mrpt name path sum converter bin=$cache/bin/mrpt_scans complete=1
+  converter=$(cat "$here/mrpt_scans.cpp" "$here/mrpt/CMakeLists.txt" | sha256sum | cut -d' ' -f1)
+  for entry in "${mrpt_logs[@]}"; do
+    IFS='|' read -r name path sum <<<"$entry"
+    sum_ok "$out/$name.rawlog" "$sum" && [[ -f $out/$name.scans.csv && -f $out/$name.odometry.csv ]] ||
+      complete=0
+  done
+  if [[ $complete -eq 1 && $(cat "$out/converter.sha256" 2>/dev/null) == "$converter" ]]; then
+    echo "data/fetch.sh: all ${#mrpt_logs[@]} MRPT scan logs present in $out"
+    return 0
+  fi
+  if ! dpkg-query -W -f='${Status}' libmrpt-obs-dev 2>/dev/null | grep -q 'ok installed' ||
+      ! command -v cmake >/dev/null; then
+    echo "data/fetch.sh: SKIPPED the real 2D SICK scans (MRPT rawlogs): they are converted with" \
+      "MRPT's library, and libmrpt-obs-dev or cmake is not installed (bash scripts/install-deps.sh" \
+      "installs both); the tests that read them will skip" >&2
+    return 0
+  fi
+  download mrpt-common
+  local deb stage_mrpt=$cache/debs/mrpt-members members=()
+  deb=$(compgen -G "$cache/debs/mrpt-common_*.deb" | head -n 1)
+  for entry in "${mrpt_logs[@]}"; do
+    IFS='|' read -r name path sum <<<"$entry"
+    members+=("./$path")
+  done
+  rm -rf "$stage_mrpt"
+  mkdir -p "$stage_mrpt" "$out" "$cache/bin" || die "cannot create $out"
+  dpkg-deb --fsys-tarfile "$deb" | tar -x -C "$stage_mrpt" "${members[@]}" 2>/dev/null || true
+  for entry in "${mrpt_logs[@]}"; do
+    IFS='|' read -r name path sum <<<"$entry"
+    if ! sum_ok "$out/$name.rawlog" "$sum"; then
+      [[ -f $stage_mrpt/$path ]] || die "mrpt-common has no $path"
+      sum_ok "$stage_mrpt/$path" "$sum" ||
+        die "$path from mrpt-common has sha256 $(sha256sum "$stage_mrpt/$path" | cut -d' ' -f1)," \
+          "expected $sum (a different package version?)"
+      mv "$stage_mrpt/$path" "$out/$name.rawlog"
+    fi
+  done
+  rm -rf "$stage_mrpt"
+  # Built afresh each time (a few seconds): g++ -O2 -std=c++17 with mrpt-obs' CMake package.
+  local build=$cache/build-mrpt log=$cache/build-mrpt.log
+  rm -rf "$build"
+  if ! { cmake -S "$here/mrpt" -B "$build" -DCMAKE_BUILD_TYPE=Release &&
+    cmake --build "$build"; } >"$log" 2>&1; then
+    tail -n 30 "$log" >&2
+    die "building data/mrpt_scans against libmrpt-obs-dev failed (log: $log)"
+  fi
+  cp "$build/mrpt_scans" "$bin.tmp" && mv "$bin.tmp" "$bin"
+  for entry in "${mrpt_logs[@]}"; do
+    IFS='|' read -r name path sum <<<"$entry"
+    (cd "$out" && "$bin" "$name.rawlog" "$name.scans.csv" "$name.odometry.csv" >/dev/null) ||
+      die "data/mrpt_scans could not convert $out/$name.rawlog"
+    echo "data/fetch.sh: $out/$name.scans.csv and .odometry.csv (mrpt-common, by data/mrpt_scans)"
+  done
+  echo "$converter" >"$out/converter.sha256"
+}
+
+missing=()
+for entry in "${files[@]}"; do
+  IFS='|' read -r name pkg path sum <<<"$entry"
+  sum_ok "$real/$name" "$sum" || missing+=("$entry")
+done
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "data/fetch.sh: all ${#files[@]} files present in $real"
+  fetch_mrpt_scans
+  exit 0
+fi
+
+mkdir -p "$cache/debs" "$real" || die "cannot create $cache"
+
 
 # Plain members (no '!') come straight out of each package's data tarball, all of one
 # package's in one pass into a staging directory (no full unpack: opencv-doc is a gigabyte
@@ -148,3 +225,4 @@ for entry in "${missing[@]}"; do
   echo "data/fetch.sh: $real/$name ($pkg)"
 done
 echo "data/fetch.sh: all ${#files[@]} files present in $real"
+fetch_mrpt_scans

@@ -6,6 +6,7 @@ endif()
 foreach(entry fuzz_exchange_csv:sync fuzz_estimators:sync fuzz_native_packet:net
               fuzz_ntp_packet:net fuzz_ntp_keys:net fuzz_ply:cloud fuzz_pcd:cloud fuzz_text_cloud:cloud
               fuzz_depth_inputs:depth fuzz_laser_log:laser fuzz_laser_scene:laser
+              fuzz_odometry_csv:laser fuzz_scan_log_2d:laser
               fuzz_calib_target:calib
               fuzz_region_seeds:calib
               fuzz_camera_yaml:camera)

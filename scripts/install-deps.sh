@@ -14,6 +14,8 @@ PACKAGES=(
   libopencv-contrib-dev                          # dense range: the OpenCV ximgproc peers
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev  # dense range: Delaunay, natural neighbours
   libopencv-dev libceres-dev                     # laser-camera calibration: chessboards (OpenCV), Levenberg-Marquardt (Ceres)
+  libopen3d-dev                                  # moving platform: the ICP peers (chronoscan-icp-peers)
+  libmrpt-obs-dev                                # moving platform: reading MRPT's real SICK rawlogs (data/)
   clang libclang-rt-14-dev clang-format         # libFuzzer, sanitizers, format check
   python3                                        # the code-shape and documentation checks
 )

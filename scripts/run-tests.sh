@@ -17,7 +17,7 @@ clang-format --dry-run --Werror "${files[@]}"
 step "code shape (functions <= 150 lines, apps/ <= 4000 lines: docs/architecture.md)"
 python3 scripts/check-code-shape.py
 
-step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl, python3-skimage, opencv-doc)"
+step "real data (data/fetch.sh: Debian packages libcgal-demo, python3-pcl, python3-skimage, opencv-doc, mrpt-common)"
 bash data/fetch.sh
 
 step "release build"
@@ -34,45 +34,40 @@ ctest --test-dir build --output-on-failure --timeout 600 -L live --repeat until-
 step "documentation commands (scripts/check-docs.py: README.md and docs/*.md, quick blocks)"
 python3 scripts/check-docs.py --build build
 
-step "sanitizer build (address,undefined)"
-# -O1 -g1 (line tables): reports keep file:line, and the Eigen-heavy sources compile in
-# about half the time of -O2 -g.
-cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+step "sanitizer build (clang: address,undefined, and the libFuzzer targets)"
+# One clang build serves the sanitizer tests and the fuzzers: clang compiles this code about
+# a quarter faster than GCC at -O1, and a second build for the fuzzers is not needed. -O1
+# -g1 (line tables): reports keep file:line. The release build above stays on GCC, Debian's
+# default compiler, so both compilers' -Werror are checked.
+CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
-  -DCHRONOSCAN_SANITIZE=address,undefined -DCHRONOSCAN_BUILD_BENCH=OFF
+  -DCHRONOSCAN_SANITIZE=address,undefined -DCHRONOSCAN_BUILD_FUZZ=ON -DCHRONOSCAN_BUILD_BENCH=OFF
 cmake --build build-asan -j"$JOBS"
 
 step "tests (sanitizers)"
 # Live.ImpairedPathExperiment (a 2-minute measurement whose code paths the other live tests
-# cover) runs in the release build only, to keep CI under 30 minutes.
+# cover) runs in the release build only, to keep CI under 40 minutes.
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ctest --test-dir build-asan -j"$JOBS" --output-on-failure --timeout 900 -LE 'install|live'
 ctest --test-dir build-asan --output-on-failure --timeout 900 -L live --repeat until-pass:2 \
   -E '^Live\.ImpairedPathExperiment$'
 unset ASAN_OPTIONS UBSAN_OPTIONS
 
-step "fuzz build (clang, libFuzzer)"
-CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
-  -DCHRONOSCAN_BUILD_FUZZ=ON -DCHRONOSCAN_SANITIZE=address,undefined \
-  -DCHRONOSCAN_BUILD_APPS=OFF -DCHRONOSCAN_BUILD_TESTS=OFF -DCHRONOSCAN_BUILD_BENCH=OFF
-cmake --build build-fuzz -j"$JOBS"
-
-mkdir -p build-fuzz/artifacts
-for target in build-fuzz/bin/fuzz_*; do
+mkdir -p build-asan/artifacts
+for target in build-asan/bin/fuzz_*; do
   name=$(basename "$target")
   step "fuzz $name for ${FUZZ_SECONDS}s"
   corpus=$(mktemp -d)
   cp -r "fuzz/corpus/${name#fuzz_}/." "$corpus/" 2>/dev/null || true
   # A crash, sanitizer report, timeout or OOM makes libFuzzer exit non-zero; the input
-  # is kept in build-fuzz/artifacts/.
+  # is kept in build-asan/artifacts/.
   if ! "$target" -max_total_time="$FUZZ_SECONDS" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
-      -artifact_prefix=build-fuzz/artifacts/ -print_final_stats=1 "$corpus" > "build-fuzz/$name.log" 2>&1; then
-    tail -n 60 "build-fuzz/$name.log"
-    echo "fuzzing $name failed; reproducer in build-fuzz/artifacts/" >&2
+      -artifact_prefix=build-asan/artifacts/ -print_final_stats=1 "$corpus" > "build-asan/$name.log" 2>&1; then
+    tail -n 60 "build-asan/$name.log"
+    echo "fuzzing $name failed; reproducer in build-asan/artifacts/" >&2
     exit 1
   fi
-  grep -E "^Done|stat::number_of_executed_units" "build-fuzz/$name.log" || true
+  grep -E "^Done|stat::number_of_executed_units" "build-asan/$name.log" || true
   rm -rf "$corpus"
 done
 

@@ -10,7 +10,8 @@ file(GLOB CHRONOSCAN_CALIB_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 chronoscan_executable(chronoscan
   SOURCES main.cpp cli_util.cpp cli_params.cpp demo.cpp sync_commands.cpp net_commands.cpp
           impair_command.cpp flood_command.cpp outage_command.cpp cloud_commands.cpp
-          depth_commands.cpp laser_commands.cpp ${CHRONOSCAN_CALIB_COMMANDS}
+          depth_commands.cpp laser_commands.cpp laser_motion_commands.cpp
+          ${CHRONOSCAN_CALIB_COMMANDS}
   DEPS chronoscan::experiments chronoscan::sync chronoscan::net chronoscan::common
        chronoscan::plot chronoscan::cloud chronoscan::depth chronoscan::laser chronoscan::camera
        chronoscan::calib CLI11::CLI11

@@ -3,7 +3,8 @@
 // service live on loopback. Stage 3: surface reconstruction of the Stanford bunny.
 // Stage 4: dense range from sparse laser and an image on Middlebury Motorcycle. Stage 5:
 // the nodding laser, calibrated, its cloud reconstructed as a surface. Stage 6: the
-// laser-camera calibration with the truncated-pyramid target. The stages live in
+// laser-camera calibration with the truncated-pyramid target. Stage 7: point clouds from a
+// moving platform, corrected for roll, pitch and yaw slip. The stages live in
 // chronoscan::experiments; this prints their reports and writes summary.json.
 #include "demo.hpp"
 
@@ -15,6 +16,7 @@
 #include "chronoscan/common/process.hpp"
 #include "chronoscan/experiments/calib_stage.hpp"
 #include "chronoscan/experiments/cloud_stage.hpp"
+#include "chronoscan/experiments/correction_stage.hpp"
 #include "chronoscan/experiments/depth_stage.hpp"
 #include "chronoscan/experiments/laser_stage.hpp"
 #include "chronoscan/experiments/live_stage.hpp"
@@ -39,6 +41,8 @@ struct DemoCli {
   ex::LaserStageOptions laser_options;
   bool calib = true;
   ex::CalibStageOptions calib_options;
+  bool correction = true;
+  ex::CorrectionStageOptions correction_options;
 };
 
 // Prints the stage's report and files its summary.
@@ -93,7 +97,13 @@ void write_readme(common::StagedDirectory& dir) {
       "- `calib_classified.ply` - pose 0's laser points coloured by plane (fig. 4.14); "
       "`calib_coloured.ply` - its capture coloured from the image (fig. 4.18)\n"
       "- `calib_real_intrinsics.yaml` - intrinsics from OpenCV's chessboard samples (with "
-      "data/fetch.sh)\n");
+      "data/fetch.sh)\n\n"
+      "Stage 7, a moving platform (thesis sec. 4.1, docs/laser.md):\n\n"
+      "- `correction/corrections.svg` - roll, pitch and yaw-slip rate over time: per sub-cloud, "
+      "smoothed and true (fig. 4.6)\n"
+      "- `correction/{plan,oblique}_{before,after}.png` - the cloud by the odometry and "
+      "corrected (fig. 4.8); `correction/before.ply`, `correction/corrected.ply`, "
+      "`correction/report.json`\n");
 }
 
 void run_demo(DemoCli a) {
@@ -125,17 +135,22 @@ void run_demo(DemoCli a) {
     a.calib_options.spec.seed = seed;
     show(ex::run_calib_stage(a.calib_options, dir, &log), "calib", summary);
   }
+  if (a.correction) {
+    a.correction_options.seed = seed;
+    show(ex::run_correction_stage(a.correction_options, dir, &log), "correction", summary);
+  }
   common::write_file_atomically(dir.path("summary.json"), summary.dump(2) + "\n");
   write_readme(dir);
   dir.commit();
   fmt::print(
       "\nWrote {}/: summary.json, sync_corridor.svg, sync_error.svg, sync_exchanges.csv, "
-      "sync_truth.csv, sync_ticsync_estimates.csv{}{}{}{}{}\n",
+      "sync_truth.csv, sync_ticsync_estimates.csv{}{}{}{}{}{}\n",
       a.out, a.live.seconds > 0 ? ", live_error.svg, live/" : "",
       cloud ? ", cloud_bunny_mesh.ply, cloud_bunny.png" : "",
       depth ? ", depth_errors.png, depth_ranges.png, depth_mrf2.pfm" : "",
       a.laser ? ", laser_*.png, laser_area_curve.svg, laser_cloud.ply, laser_mesh.ply" : "",
-      a.calib ? ", calib_errors.svg, calib_extrinsics.json, calib_*.ply" : "");
+      a.calib ? ", calib_errors.svg, calib_extrinsics.json, calib_*.ply" : "",
+      a.correction ? ", correction/" : "");
 }
 
 }  // namespace
@@ -156,6 +171,7 @@ void add_demo_command(CLI::App& app) {
   c->add_flag("!--no-depth", a->depth, "skip the dense-range stage");
   c->add_flag("!--no-laser", a->laser, "skip the nodding-laser stage");
   c->add_flag("!--no-calib", a->calib, "skip the laser-camera calibration stage");
+  c->add_flag("!--no-correction", a->correction, "skip the moving-platform stage");
   c->add_option("--laser-offset-ms", a->laser_options.timing_offset_ms,
                 "true timing offset of the nodding-laser stage's capture [ms]")
       ->capture_default_str();

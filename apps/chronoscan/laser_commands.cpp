@@ -19,6 +19,7 @@
 #include "chronoscan/laser/trajectory.hpp"
 #include "chronoscan/plot/point_render.hpp"
 #include "cli_util.hpp"
+#include "laser_motion_commands.hpp"
 
 namespace chronoscan::cli {
 
@@ -44,10 +45,12 @@ struct SimulateArgs {
   cl::CaptureSpec spec;
   std::string out;
   bool json_out = false;
+  MotionFlags motion;  ///< --motion skid-steer (laser_motion_commands.cpp)
 };
 
 void run_simulate(const SimulateArgs& a) {
   if (const std::string m = a.spec.validate(); !m.empty()) throw Error("--" + m);
+  if (run_motion_simulate(a.motion, a.spec, a.out, a.json_out)) return;
   const auto t0 = std::chrono::steady_clock::now();
   const cl::SimulationOptions opt = cl::simulation_options(a.spec);
   const cl::SimulatedCapture cap = cl::simulate_capture(opt);
@@ -281,16 +284,21 @@ void add_simulate_command(CLI::App* laser) {
   c->add_flag("--nominal-mechanics", s.nominal_mechanics,
               "true limits = the nominal -26/+44 deg (default: nominal +- up to 1 deg, seeded)");
   c->add_option("--trajectory", s.trajectory, "vehicle trajectory CSV (T_world_vehicle)");
-  c->add_option("--speed", s.speed_mps, "drive straight ahead at this speed [m/s]");
+  c->add_option("--speed", s.speed_mps,
+                "drive straight ahead at this speed [m/s] (skid-steer: the cruising speed)");
   c->add_option("--mount-height", s.mount_height_m, "nod axis above the vehicle origin [m]");
+  add_motion_flags(c, a->motion);
   c->add_flag("--json", a->json_out, "print the truth and counts as JSON");
   c->footer(
       "Examples:\n"
       "  chronoscan laser simulate --scene room --seconds 10 --timing-offset-ms 27 --seed 1 "
       "--out cap\n"
       "  chronoscan laser simulate --scene street --speed 2 --seconds 8 --out street\n"
+      "  chronoscan laser simulate --motion skid-steer --seconds 20 --speed 0.5 --out run\n"
       "Writes DIR/raw.cslog (the raw log), DIR/truth.json, DIR/truth_points.ply (noise-free),\n"
-      "DIR/truth_poses.csv and DIR/scene.txt.");
+      "DIR/truth_poses.csv and DIR/scene.txt; with --motion skid-steer (scene town unless\n"
+      "--scene) also DIR/odometry.csv (what the robot logs), DIR/truth_trajectory.csv and\n"
+      "DIR/truth_calibration.json (docs/laser.md, \"Moving platform\").");
   c->callback([a] { run_simulate(*a); });
 }
 
@@ -417,6 +425,7 @@ void add_laser_commands(CLI::App& app) {
   add_calibrate_mechanics_command(laser);
   add_cloud_command(laser);
   add_evaluate_command(laser);
+  add_laser_motion_commands(laser);
 }
 
 }  // namespace chronoscan::cli

@@ -112,13 +112,7 @@ ExtrinsicsFile parse_extrinsics(std::string_view text, const std::string& name) 
 }
 
 ExtrinsicsFile read_extrinsics(const std::string& path) {
-  std::string text;
-  try {
-    text = common::read_file(path);
-  } catch (const std::runtime_error& e) {
-    throw CalibFileError(e.what());
-  }
-  return parse_extrinsics(text, path);
+  return parse_extrinsics(common::read_file_as<CalibFileError>(path), path);
 }
 
 void write_extrinsics(const std::string& path, const ExtrinsicsFile& file) {

@@ -81,13 +81,7 @@ RegionSeeds parse_region_seeds(std::string_view text, const std::string& name) {
 }
 
 RegionSeeds read_region_seeds(const std::string& path) {
-  std::string text;
-  try {
-    text = common::read_file(path);
-  } catch (const std::runtime_error& e) {
-    throw CalibFileError(e.what());
-  }
-  return parse_region_seeds(text, path);
+  return parse_region_seeds(common::read_file_as<CalibFileError>(path), path);
 }
 
 std::string format_region_seeds(const RegionSeeds& seeds) {

@@ -177,13 +177,7 @@ TargetModel parse_target_model(std::string_view json_text, const std::string& na
 }
 
 TargetModel read_target_model(const std::string& path) {
-  std::string text;
-  try {
-    text = common::read_file(path);
-  } catch (const std::runtime_error& e) {
-    throw CalibFileError(e.what());
-  }
-  return parse_target_model(text, path);
+  return parse_target_model(common::read_file_as<CalibFileError>(path), path);
 }
 
 std::string format_target_model(const TargetModel& model) {

@@ -8,6 +8,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 #include <thread>
@@ -108,6 +109,31 @@ std::string self_executable() {
   if (n <= 0)
     throw std::runtime_error(std::string("readlink /proc/self/exe: ") + std::strerror(errno));
   return std::string(buf, static_cast<std::size_t>(n));
+}
+
+std::string find_sibling_executable(const std::string& explicit_path, const std::string& name,
+                                    const std::string& what) {
+  namespace fs = std::filesystem;
+  if (!explicit_path.empty()) {
+    std::error_code ec;
+    if (::access(explicit_path.c_str(), X_OK) != 0 || fs::is_directory(explicit_path, ec))
+      throw std::invalid_argument(what + " " + explicit_path + ": not an executable");
+    return explicit_path;
+  }
+  try {
+    const auto p = fs::path(self_executable()).parent_path() / name;
+    if (::access(p.c_str(), X_OK) == 0) return p.string();
+  } catch (const std::exception&) {
+  }
+  return {};
+}
+
+std::string last_line_of(const std::string& path) {
+  std::ifstream f(path);
+  std::string line, last;
+  while (std::getline(f, line))
+    if (!line.empty()) last = line;
+  return last;
 }
 
 }  // namespace chronoscan::common

@@ -23,14 +23,6 @@ using nlohmann::json;
 
 namespace {
 
-std::string last_line(const std::string& path) {
-  std::ifstream f(path);
-  std::string line, last;
-  while (std::getline(f, line))
-    if (!line.empty()) last = line;
-  return last;
-}
-
 // Runs the peer with stdout and stderr to `log`; the exit status (or -signal).
 int run_child(const std::vector<std::string>& argv, const std::string& log,
               std::chrono::seconds timeout) {
@@ -45,17 +37,8 @@ int run_child(const std::vector<std::string>& argv, const std::string& log,
 }  // namespace
 
 std::string find_peer_executable(const std::string& explicit_path) {
-  if (!explicit_path.empty()) {
-    if (::access(explicit_path.c_str(), X_OK) != 0)
-      throw std::invalid_argument("peer executable " + explicit_path + ": not an executable");
-    return explicit_path;
-  }
-  try {
-    const auto p = fs::path(common::self_executable()).parent_path() / "chronoscan-depth-peers";
-    if (::access(p.c_str(), X_OK) == 0) return p.string();
-  } catch (const std::exception&) {
-  }
-  return {};
+  return common::find_sibling_executable(explicit_path, "chronoscan-depth-peers",
+                                         "peer executable");
 }
 
 MethodRunner::MethodRunner(DensifyParams params, common::ParamTable peer_params,
@@ -138,7 +121,7 @@ MethodRun MethodRunner::run_peer(const std::string& method,
   const int status = run_child(argv, log, std::chrono::seconds(1800));
   if (status != 0)
     throw std::runtime_error(method + " failed (exit " + std::to_string(status) +
-                             "): " + last_line(log));
+                             "): " + common::last_line_of(log));
   MethodRun out;
   out.range = read_pfm(o);
   if (out.range.width != image_->width || out.range.height != image_->height ||

@@ -214,13 +214,7 @@ LaserCalibration parse_calibration_json(std::string_view text, std::string_view 
 }
 
 LaserCalibration read_calibration(const std::string& path) {
-  std::string text;
-  try {
-    text = common::read_file(path);
-  } catch (const std::runtime_error& e) {
-    throw CalibrationError(e.what());
-  }
-  return parse_calibration_json(text, path);
+  return parse_calibration_json(common::read_file_as<CalibrationError>(path), path);
 }
 
 std::string format_calibration_json(const LaserCalibration& calibration) {

@@ -2,6 +2,7 @@
 #include "chronoscan/laser/capture.hpp"
 
 #include <fmt/core.h>
+#include <fmt/format.h>
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -33,8 +34,9 @@ Scene load_scene(const std::string& name) {
   try {
     return read_scene(name);
   } catch (const std::exception& e) {
-    throw std::runtime_error(fmt::format(
-        "--scene {}: not a built-in scene (room, street) and not readable: {}", name, e.what()));
+    throw std::runtime_error(
+        fmt::format("--scene {}: not a built-in scene ({}) and not readable: {}", name,
+                    fmt::join(names, ", "), e.what()));
   }
 }
 

@@ -173,13 +173,7 @@ Scene parse_scene(std::string_view text, std::string_view source_name) {
 }
 
 Scene read_scene(const std::string& path) {
-  std::string text;
-  try {
-    text = common::read_file(path);
-  } catch (const std::runtime_error& e) {
-    throw SceneError(e.what());
-  }
-  return parse_scene(text, path);
+  return parse_scene(common::read_file_as<SceneError>(path), path);
 }
 
 std::string format_scene(const Scene& scene) {

@@ -137,13 +137,7 @@ Trajectory parse_trajectory_csv(std::string_view text, std::string_view source_n
 }
 
 Trajectory read_trajectory_csv(const std::string& path) {
-  std::string text;
-  try {
-    text = common::read_file(path);
-  } catch (const std::runtime_error& e) {
-    throw TrajectoryError(e.what());
-  }
-  return parse_trajectory_csv(text, path);
+  return parse_trajectory_csv(common::read_file_as<TrajectoryError>(path), path);
 }
 
 std::string format_trajectory_csv(const Trajectory& trajectory) {

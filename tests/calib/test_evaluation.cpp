@@ -57,7 +57,8 @@ TEST(CalibEvaluationOptions, DefaultsAreValidAndBadFieldsAreNamed) {
   }
 }
 
-TEST(CalibEvaluation, TwoTinySessionsRunBothMethods) {
+// One evaluation per test process (each test runs in its own): both checks in one test.
+void check_sessions_and_methods() {
   const CalibEvaluation& e = tiny_evaluation();
   SCOPED_TRACE("seed 3, 2 sessions of 6 poses");
   ASSERT_EQ(e.sessions.size(), 2u);
@@ -100,7 +101,7 @@ TEST(CalibEvaluation, TwoTinySessionsRunBothMethods) {
   std::cout << calib_evaluation_report(e);
 }
 
-TEST(CalibEvaluation, JsonHasEveryFieldTheIssueLists) {
+void check_json_fields() {
   const nlohmann::json j = nlohmann::json::parse(calib_evaluation_json(tiny_evaluation()));
   for (const char* method : {"target", "plane"}) {
     ASSERT_TRUE(j.contains(method)) << method;
@@ -122,6 +123,11 @@ TEST(CalibEvaluation, JsonHasEveryFieldTheIssueLists) {
   EXPECT_TRUE(j["detection"]["image_corner_rms_px"].is_number());
   EXPECT_EQ(j["sessions"].size(), 2u);
   EXPECT_EQ(j["options"]["sessions"], 2);
+}
+
+TEST(CalibEvaluation, TwoTinySessionsRunBothMethodsAndTheJsonHasEveryField) {
+  check_sessions_and_methods();
+  check_json_fields();
 }
 
 }  // namespace

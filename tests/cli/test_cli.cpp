@@ -104,8 +104,11 @@ TEST_F(Cli, SimulateRejectsBadArguments) {
 }
 
 TEST_F(Cli, ReplayIsCausalAndWritesOneRowPerExchange) {
-  // Simulate via the demo's exchange log, then replay it.
-  ASSERT_EQ(run("demo --out d", dir_).status, 0);
+  // Simulate via the demo's exchange log (stage 1 alone), then replay it.
+  ASSERT_EQ(
+      run("demo --out d --live-seconds 0 --no-depth --no-laser --no-calib --no-correction", dir_)
+          .status,
+      0);
   const auto in = dir_ / "d" / "sync_exchanges.csv";
   for (const char* est :
        {"ticsync+", "maxsep", "moon", "midpoint", "least-squares", "kalman", "switching"}) {
@@ -172,7 +175,13 @@ TEST_F(Cli, BoundsReproducesTable81) {
 TEST_F(Cli, DemoReplacesItsOutputDirectory) {
   fs::create_directories(dir_ / "chronoscan-demo");
   std::ofstream(dir_ / "chronoscan-demo" / "stale.txt") << "old";
+  // The whole demo in the release build; under the sanitizers (about 5x slower, and every
+  // stage has its own tests there) stages 1 and 5 only, which this test checks.
+#if defined(CHRONOSCAN_SANITIZED)
+  const auto r = run("demo --live-seconds 0 --no-depth --no-calib --no-correction", dir_);
+#else
   const auto r = run("demo", dir_);
+#endif
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("ticsync+"), std::string::npos);
   for (const char* f : {"summary.json", "sync_corridor.svg", "sync_error.svg", "sync_exchanges.csv",

@@ -20,6 +20,7 @@
 #include "chronoscan/depth/image.hpp"
 #include "chronoscan/depth/image_io.hpp"
 #include "support/cli_run.hpp"
+#include "support/shared_output.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -52,22 +53,30 @@ class CliCalib : public ::testing::Test {
                          ("chronoscan-cli-calib-" + std::to_string(::getpid())));
     fs::remove_all(*root_);
     fs::create_directories(*root_);
-    const Result r =
-        run("calib simulate session --poses 6 --seed 3 --no-chessboard --supersample 2 "
-            "--laser-seconds 10",
-            *root_);
-    ASSERT_EQ(r.status, 0) << r.out;
-    session_ = new json(json::parse(slurp(*root_ / "session" / "session.json")));
+    // Simulated once per build for all of this suite's test processes.
+    std::string out;
+    shared_ = new fs::path(chronoscan::testing::shared_output(
+        "cli-calib-session", CHRONOSCAN_CLI, [&out](const fs::path& dir) {
+          const Result r =
+              run("calib simulate session --poses 6 --seed 3 --no-chessboard --supersample 2 "
+                  "--laser-seconds 10",
+                  dir);
+          out = r.out;
+          return r.status == 0;
+        }));
+    ASSERT_FALSE(shared_->empty()) << out;
+    session_ = new json(json::parse(slurp(*shared_ / "session" / "session.json")));
   }
   static void TearDownTestSuite() {
     fs::remove_all(*root_);
     delete root_;
+    delete shared_;
     delete session_;
   }
   void SetUp() override {
     dir_ = *root_ / ::testing::UnitTest::GetInstance()->current_test_info()->name();
     fs::create_directories(dir_);
-    fs::create_symlink(*root_ / "session", dir_ / "session");
+    fs::create_symlink(*shared_ / "session", dir_ / "session");
   }
   // Expects exit status 1, "chronoscan: error:" with every one of `words`, and no `outputs`.
   void expect_refused(const std::string& args, const std::vector<std::string>& words,
@@ -80,10 +89,12 @@ class CliCalib : public ::testing::Test {
     for (const auto& o : outputs) EXPECT_FALSE(fs::exists(dir_ / o)) << o;
   }
   static fs::path* root_;
+  static fs::path* shared_;  ///< the shared simulated session's directory
   static json* session_;
   fs::path dir_;
 };
 fs::path* CliCalib::root_ = nullptr;
+fs::path* CliCalib::shared_ = nullptr;
 json* CliCalib::session_ = nullptr;
 
 const char* kCamera = "--camera session/camera.yaml --model session/target.json";

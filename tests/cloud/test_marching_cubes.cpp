@@ -101,6 +101,7 @@ TEST(MarchingCubesTable, AllCasesGiveClosedConsistentLoops) {
         }
         at += static_cast<std::size_t>(n);
       }
+      EXPECT_EQ(at, cut) << "signs " << s << " join " << join;  // one loop vertex per cut edge
       for (int e = 0; e < 12; ++e) {
         const bool is_cut = pos(md::edge_corner(e, 0)) != pos(md::edge_corner(e, 1));
         ASSERT_EQ(use[e], is_cut ? 1 : 0) << "signs " << s << " join " << join << " edge " << e;

@@ -235,7 +235,7 @@ TEST(Raycast, SceneIsNearestOfItsPrimitives) {
 
 TEST(BuiltinScenes, NamesAndErrors) {
   const auto names = builtin_scene_names();
-  ASSERT_EQ(names.size(), 2u);
+  ASSERT_EQ(names.size(), 4u);  // room, street, town, canyon
   for (const auto& n : names) {
     const Scene s = builtin_scene(n);
     EXPECT_EQ(s.name, n);

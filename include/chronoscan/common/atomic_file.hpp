@@ -17,6 +17,7 @@
 
 #include <memory>
 #include <ostream>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 
@@ -30,6 +31,18 @@ void write_file_atomically(const std::string& path, std::string_view contents);
 /// The whole content of `path`. Throws std::runtime_error naming the path and the OS
 /// error if it cannot be opened or read (e.g. it does not exist or is a directory).
 std::string read_file(const std::string& path);
+
+/// read_file() for a parser with its own error type: a read failure is rethrown as `Error`
+/// (constructed from the message), so a caller catches one type for a file it cannot read
+/// and a file it cannot parse.
+template <class Error>
+std::string read_file_as(const std::string& path) {
+  try {
+    return read_file(path);
+  } catch (const std::runtime_error& e) {
+    throw Error(e.what());
+  }
+}
 
 /// Streaming counterpart of write_file_atomically():
 ///

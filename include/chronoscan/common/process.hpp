@@ -45,4 +45,14 @@ std::optional<std::string> wait_for_text(const std::string& path, const std::str
 /// The path of the running executable (/proc/self/exe).
 std::string self_executable();
 
+/// A peer program run as a child (bench/peers/*): `explicit_path` if given (it must be an
+/// executable file, else std::invalid_argument "<what> PATH: not an executable"), else
+/// `name` next to the running executable if it is there, else "" (not built).
+std::string find_sibling_executable(const std::string& explicit_path, const std::string& name,
+                                    const std::string& what);
+
+/// The last non-empty line of a text file ("" if there is none or it cannot be read): a
+/// child's error message from its log.
+std::string last_line_of(const std::string& path);
+
 }  // namespace chronoscan::common

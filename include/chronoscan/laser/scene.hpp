@@ -1,8 +1,11 @@
 // Scenes for the simulator: planes, rectangles, convex polygons, boxes and vertical
 // cylinders, in the world frame (z up), with ray casting. Built-ins: "room" (the calibration room
-// of thesis fig. 3.4: floor, a flat wall ahead and a ceiling, side walls) and "street" (road,
-// pavements, building fronts, parked cars, lamp posts). Text format: docs/laser-formats.md, "Scene
-// files".
+// of thesis fig. 3.4: floor, a flat wall ahead and a ceiling, side walls), "street" (road,
+// pavements, building fronts, parked cars, lamp posts), "town" (an urban square for the
+// moving-platform experiments of sec. 4.1: facades on four sides, kerbs, poles, cars, a kiosk
+// and non-vertical clutter around a free area |x|, |y| < 12 m) and "canyon" (a corridor along
+// y whose only vertical surfaces are its two walls at x = +-6 m: one wall direction, sec.
+// 4.1.1). Text format: docs/laser-formats.md, "Scene files".
 #pragma once
 
 #include <optional>
@@ -72,9 +75,20 @@ struct Scene {
 std::optional<double> raycast(const Scene& scene, const Vec3& origin, const Vec3& direction,
                               double max_t, double min_t = 1e-9);
 
-/// "room" or "street" (case-sensitive); throws SceneError naming the unknown name.
+/// Where a ray meets the scene: the distance along it and the unit surface normal there,
+/// turned to face the ray's origin (n . direction <= 0).
+struct RayHit {
+  double t = 0;  ///< metres along the unit direction
+  Vec3 normal{0, 0, 1};
+};
+/// raycast() with the surface normal at the hit (same t; for a box or cylinder the face or
+/// cap nearest the hit point).
+std::optional<RayHit> raycast_hit(const Scene& scene, const Vec3& origin, const Vec3& direction,
+                                  double max_t, double min_t = 1e-9);
+
+/// One of builtin_scene_names() (case-sensitive); throws SceneError naming the unknown name.
 Scene builtin_scene(std::string_view name);
-/// The names builtin_scene() knows.
+/// The names builtin_scene() knows: room, street, town, canyon.
 std::vector<std::string> builtin_scene_names();
 
 /// Parses the text format; errors (SceneError) name `source_name` and the line.
