@@ -21,9 +21,9 @@ namespace chronoscan::testing {
 /// The directory holding `name`'s output, made by make(dir) (true = success) into a fresh
 /// directory if no process has made it yet for this build of `maker_executable`. Empty path
 /// if make() fails (it is retried by the next caller).
-inline std::filesystem::path shared_output(const std::string& name,
-                                           const std::string& maker_executable,
-                                           const std::function<bool(const std::filesystem::path&)>& make) {
+inline std::filesystem::path shared_output(
+    const std::string& name, const std::string& maker_executable,
+    const std::function<bool(const std::filesystem::path&)>& make) {
   namespace fs = std::filesystem;
   struct stat st {};
   if (::stat(maker_executable.c_str(), &st) != 0) return {};

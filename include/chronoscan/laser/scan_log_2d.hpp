@@ -47,15 +47,15 @@ std::string format_scan_log_csv(const ScanLog2D& log);
 /// `chronoscan laser lines`: line extraction over a whole log, for the real-scan figures.
 struct LineExtractionStats {
   std::size_t scans = 0;
-  std::size_t points = 0;            ///< returns in range over all scans
+  std::size_t points = 0;  ///< returns in range over all scans
   std::size_t lines = 0;
   double lines_per_scan_mean = 0;
   double lines_per_scan_p50 = 0, lines_per_scan_p95 = 0;
-  double inlier_fraction = 0;        ///< points that are inliers of some line
-  double residual_rms_m = 0;         ///< RMS perpendicular residual over all inliers
+  double inlier_fraction = 0;                     ///< points that are inliers of some line
+  double residual_rms_m = 0;                      ///< RMS perpendicular residual over all inliers
   double residual_p50_m = 0, residual_p95_m = 0;  ///< of |residual| over all inliers
   double line_length_p50_m = 0;
-  double seconds = 0;                ///< wall time of the extraction alone
+  double seconds = 0;  ///< wall time of the extraction alone
   double microseconds_per_scan = 0;
 };
 

@@ -32,22 +32,22 @@ struct SubCloud {
   double t_begin_s = 0, t_end_s = 0;
   double t_mid_s = 0;  ///< (t_begin + t_end) / 2: the time its estimates are given at
   std::size_t first_slice = 0, end_slice = 0;
-  bool rising = true;   ///< the elevation increases over it
+  bool rising = true;  ///< the elevation increases over it
   std::size_t points = 0;
 };
 
 struct SubCloudOptions {
-  std::size_t min_points = 200;   ///< fewer: the half nod is left out (ends of the capture)
-  double min_fraction = 0.5;      ///< so is one shorter than this x the median half nod
+  std::size_t min_points = 200;  ///< fewer: the half nod is left out (ends of the capture)
+  double min_fraction = 0.5;     ///< so is one shorter than this x the median half nod
   /// Empty if usable; else a message naming the first bad field.
   std::string validate() const;
 };
 
 struct MotionInput {
-  cloud::PointCloud vehicle;        ///< points in the vehicle frame, with times (and
-                                    ///< viewpoints, scan_id/beam properties)
-  std::vector<ScanSlice> slices;    ///< in time order
-  std::vector<SubCloud> subclouds;  ///< in time order, not overlapping
+  cloud::PointCloud vehicle;           ///< points in the vehicle frame, with times (and
+                                       ///< viewpoints, scan_id/beam properties)
+  std::vector<ScanSlice> slices;       ///< in time order
+  std::vector<SubCloud> subclouds;     ///< in time order, not overlapping
   std::vector<double> nod_extremes_s;  ///< times of the elevation extremes found
   PointSummary summary;
 };

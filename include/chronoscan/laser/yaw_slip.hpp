@@ -28,33 +28,34 @@ std::optional<YawMode> parse_yaw_mode(std::string_view name);
 
 /// A vertical plane of one sub-cloud in the (odometry) world frame, roll and pitch corrected.
 struct PlaneSighting {
-  Vec3 normal{1, 0, 0};     ///< unit, horizontal (z = 0), towards the sensor
-  double offset_m = 0;      ///< n.p = offset
+  Vec3 normal{1, 0, 0};  ///< unit, horizontal (z = 0), towards the sensor
+  double offset_m = 0;   ///< n.p = offset
   Vec3 centroid{0, 0, 0};
   double area_m2 = 1;
 };
 
 struct YawOptions {
   YawMode mode = YawMode::kTracks;
-  double match_angle_deg = 6;          ///< same plane: normals within this ...
-  double match_distance_m = 0.4;       ///< ... offsets within this ...
-  double match_centroid_m = 6;         ///< ... and centroids within this of each other
-  double prior_rate_sigma_deg_s = 3;   ///< tracks: random-walk prior on the yaw correction
-  double observation_sigma_deg = 0.5;  ///< tracks: one sighting's normal-angle noise (x 1/sqrt(area))
-  std::size_t max_track_gap = 3;       ///< tracks: sub-clouds a track may skip and be rejoined
+  double match_angle_deg = 6;         ///< same plane: normals within this ...
+  double match_distance_m = 0.4;      ///< ... offsets within this ...
+  double match_centroid_m = 6;        ///< ... and centroids within this of each other
+  double prior_rate_sigma_deg_s = 3;  ///< tracks: random-walk prior on the yaw correction
+  double observation_sigma_deg =
+      0.5;                        ///< tracks: one sighting's normal-angle noise (x 1/sqrt(area))
+  std::size_t max_track_gap = 3;  ///< tracks: sub-clouds a track may skip and be rejoined
   /// Empty if usable; else a message naming the first bad field.
   std::string validate() const;
 };
 
 struct YawSlipResult {
-  std::vector<double> t_s;                 ///< the sub-clouds' mid times
-  std::vector<double> correction_rad;      ///< theta_k: add to the odometry's heading at t_k
-                                           ///< (theta_0 = 0)
-  std::vector<double> rate_rad_s;          ///< omega_k between sub-clouds k-1 and k (eq. 4.8;
-                                           ///< omega_0 = 0); for tracks, the differences of theta
-  std::vector<std::size_t> matches;        ///< planes matched into sub-cloud k
-  std::size_t tracks = 0;                  ///< tracks seen in >= 2 sub-clouds (tracks mode)
-  std::size_t unmatched_subclouds = 0;     ///< sub-clouds (after the first) without a match
+  std::vector<double> t_s;              ///< the sub-clouds' mid times
+  std::vector<double> correction_rad;   ///< theta_k: add to the odometry's heading at t_k
+                                        ///< (theta_0 = 0)
+  std::vector<double> rate_rad_s;       ///< omega_k between sub-clouds k-1 and k (eq. 4.8;
+                                        ///< omega_0 = 0); for tracks, the differences of theta
+  std::vector<std::size_t> matches;     ///< planes matched into sub-cloud k
+  std::size_t tracks = 0;               ///< tracks seen in >= 2 sub-clouds (tracks mode)
+  std::size_t unmatched_subclouds = 0;  ///< sub-clouds (after the first) without a match
 };
 
 /// `sightings[k]` are sub-cloud k's vertical planes, `t_s[k]` its mid time (increasing).
