@@ -56,6 +56,7 @@ std::string CorrectionOptions::validate() const {
   if (!(std::isfinite(trajectory_hz) && trajectory_hz > 0)) return "trajectory_hz must be > 0";
   if (!(max_unobservable_fraction >= 0 && max_unobservable_fraction <= 1))
     return "max_unobservable_fraction must be in [0, 1]";
+  if (!(max_unobservable_gap_s > 0)) return "max_unobservable_gap_s must be > 0";
   if (passes < 1 || passes > 10) return "passes must be in [1, 10]";
   if (threads < 0) return "threads must be >= 0";
   return "";

@@ -26,6 +26,30 @@ std::string percent(double fraction) {
   return buf;
 }
 
+/// The longest stretch of consecutive sub-clouds with weight 0, as "for 3.1 s (t = 4.2 ..
+/// 7.3 s, 5 sub-clouds)" if it spans more than `max_gap_s`, else "".
+std::string longest_gap(const std::vector<SubCloudEstimate>& subclouds,
+                        const std::vector<double>& weight, double max_gap_s) {
+  double best = 0, best_t0 = 0, best_t1 = 0;
+  std::size_t best_n = 0;
+  for (std::size_t k = 0; k < subclouds.size();) {
+    if (weight[k] > 0) {
+      ++k;
+      continue;
+    }
+    std::size_t e = k;
+    while (e < subclouds.size() && weight[e] == 0) ++e;
+    const double t0 = subclouds[k].t_begin_s, t1 = subclouds[e - 1].t_end_s;
+    if (t1 - t0 > best) best = t1 - t0, best_t0 = t0, best_t1 = t1, best_n = e - k;
+    k = e;
+  }
+  if (best <= max_gap_s) return {};
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "for %.1f s (t = %.1f .. %.1f s, %zu sub-clouds)", best, best_t0,
+                best_t1, best_n);
+  return buf;
+}
+
 /// `value(t)` over [t0, t1] as a near-interpolating spline through samples every
 /// kYawIntegrationStep_s.
 template <class Value>
@@ -148,7 +172,15 @@ void CorrectionRun::smooth_tilt() {
   const auto check_axis = [&](const char* axis, const char* normals_along, std::size_t missing,
                               bool& observable) {
     const double fraction = static_cast<double>(missing) / static_cast<double>(n);
-    if (!options.correct_tilt || fraction <= options.max_unobservable_fraction) return;
+    if (!options.correct_tilt) return;
+    if (fraction <= options.max_unobservable_fraction) {
+      const std::vector<double>& w = axis[0] == 'r' ? w_roll : w_pitch;
+      if (const std::string gap = longest_gap(result.subclouds, w, options.max_unobservable_gap_s);
+          !gap.empty())
+        result.warnings.push_back(std::string(axis) + " unobservable " + gap +
+                                  ": interpolated there from the sub-clouds around it");
+      return;
+    }
     observable = false;
     result.warnings.push_back(std::string(axis) + " unobservable in " + percent(fraction) +
                               " of sub-clouds: the vertical planes' normals lie along the " +

@@ -124,7 +124,8 @@ TEST(Extrinsics, PoseErrorOfAKnownPerturbation) {
   EXPECT_NEAR((e.delta.tail<3>() - Vec3(0.003, 0, -0.004)).norm(), 0, 1e-12);
   EXPECT_NEAR(e.rotation_deg, w.norm() * 180 / kPi, 1e-10);
   EXPECT_NEAR(e.translation_m, 0.005, 1e-12);
-  EXPECT_EQ(pose_error(truth, truth).rotation_deg, 0);
+  EXPECT_NEAR(pose_error(truth, truth).rotation_deg, 0,
+              1e-12);  // exact 0 with GCC, 2e-16 with clang
 }
 
 TEST(Extrinsics, ReprojectionErrorsOfTheTruthAreTheNoise) {

@@ -184,6 +184,9 @@ TEST(CorrectionOptions, ValidateNamesTheBadFieldWithItsPrefix) {
   o.max_unobservable_fraction = 1.5;
   EXPECT_EQ(message_of(o).rfind("max_unobservable_fraction", 0), 0u) << message_of(o);
   o = {};
+  o.max_unobservable_gap_s = 0;
+  EXPECT_EQ(message_of(o).rfind("max_unobservable_gap_s", 0), 0u) << message_of(o);
+  o = {};
   o.passes = 0;
   EXPECT_EQ(message_of(o).rfind("passes", 0), 0u) << message_of(o);
   o = {};

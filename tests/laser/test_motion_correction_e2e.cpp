@@ -193,4 +193,15 @@ TEST(MotionCorrection, CanyonFlagsRollAsUnobservable) {
   const Errors cor = errors(result.corrected, run->capture.platform.truth, 6);
   EXPECT_LT(cor.pitch_rms_deg, 0.3 * odo.pitch_rms_deg);
   EXPECT_NEAR(cor.roll_rms_deg, odo.roll_rms_deg, 1e-6);  // held at zero, as the odometry
+  // When the axis is not held at zero, the stretch without roll information is named.
+  cl::CorrectionOptions loose;
+  loose.max_unobservable_fraction = 1;
+  const cl::CorrectionResult named =
+      cl::correct_motion(run->input, run->capture.platform.odometry, loose);
+  EXPECT_TRUE(named.roll_observable);
+  ASSERT_EQ(named.warnings.size(), 1u);
+  EXPECT_EQ(named.warnings[0].rfind("roll unobservable for ", 0), 0u) << named.warnings[0];
+  loose.max_unobservable_gap_s = 100;
+  EXPECT_TRUE(
+      cl::correct_motion(run->input, run->capture.platform.odometry, loose).warnings.empty());
 }

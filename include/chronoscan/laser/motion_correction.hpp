@@ -52,6 +52,9 @@ struct CorrectionOptions {
   double max_unobservable_fraction = 0.5;  ///< more sub-clouds than this without roll (or
                                            ///< pitch) information: a warning, and that axis
                                            ///< is held at zero
+  double max_unobservable_gap_s = 2;       ///< a stretch longer than this of sub-clouds without
+                                           ///< roll (or pitch) information: a warning naming it
+                                           ///< (the axis is interpolated across it), s
   int threads = 0;                         ///< 0 = all cores
 
   /// Empty if usable; else a message naming the first bad field (nested options' fields
