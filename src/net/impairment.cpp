@@ -429,7 +429,10 @@ struct ImpairmentProxy::Impl {
                                os_error(errno));
     }
     for (int k = 0; k < n; ++k) {
-      const auto who = by_id.find(events[k].data.u64);
+      // A copy: epoll_event is packed on x86-64, so its u64 field is misaligned and must not
+      // be bound to find()'s const reference (UBSan, clang).
+      const std::uint64_t id = events[k].data.u64;
+      const auto who = by_id.find(id);
       if (who == by_id.end()) continue;  // closed since
       const Endpoint client = who->second;
       UdpSocket& s = clients.at(client).upstream;
