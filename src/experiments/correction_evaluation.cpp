@@ -10,6 +10,7 @@
 #include <cmath>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <stdexcept>
 
@@ -112,8 +113,10 @@ struct RunStage {
     score.truth_point_rms_m = truth.point_rms_m;
   }
 
-  // The method's trajectory (and its own time and warnings in `m`); throws on failure.
-  laser::Trajectory correct(MethodScore& m) {
+  // The method's trajectory (and its own time and warnings in `m`); throws on failure. The
+  // vertical-plane methods also hand back the cloud they re-projected with it (`after`),
+  // so that it is not re-projected again for scoring.
+  laser::Trajectory correct(MethodScore& m, std::optional<cloud::PointCloud>& after) {
     const auto t0 = std::chrono::steady_clock::now();
     if (m.method == "odometry") {
       m.seconds = seconds_since(t0);
@@ -127,6 +130,7 @@ struct RunStage {
       laser::CorrectionResult r = laser::correct_motion(input, sim.platform.odometry, c);
       m.seconds = seconds_since(t0);
       m.warnings = std::move(r.warnings);
+      after = std::move(r.after);
       return std::move(r.corrected);
     }
     const std::optional<IcpMethod> icp = parse_icp_method(m.method);
@@ -144,12 +148,14 @@ struct RunStage {
     MethodScore m;
     m.method = name;
     try {
-      const laser::Trajectory estimate = correct(m);
+      std::optional<cloud::PointCloud> after;
+      const laser::Trajectory estimate = correct(m, after);
       const MethodScore attitude = score_trajectory(estimate, sim.platform.truth, score.seconds);
       m.roll_rms_deg = attitude.roll_rms_deg;
       m.pitch_rms_deg = attitude.pitch_rms_deg;
       m.yaw_final_abs_deg = attitude.yaw_final_abs_deg;
-      const SurfaceScore s = score_surface(laser::reproject(input.vehicle, estimate, 1), surface);
+      if (!after) after = laser::reproject(input.vehicle, estimate, 1);
+      const SurfaceScore s = score_surface(*after, surface);
       m.surface_rms_m = s.surface_rms_m;
       m.point_rms_m = s.point_rms_m;
     } catch (const std::exception& e) {

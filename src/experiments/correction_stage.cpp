@@ -77,16 +77,18 @@ struct CorrectionStage {
     const SurfaceTruth surface =
         surface_truth(input.vehicle, sim.capture.points, sim.options.scene, o.max_surface_range_m);
     truth = score_surface(cl::reproject(input.vehicle, sim.platform.truth), surface);
-    const auto score = [&](const cl::Trajectory& estimate, const char* name) {
+    // result.before / result.after are the points re-projected by these two trajectories.
+    const auto score = [&](const cl::Trajectory& estimate, const cloud::PointCloud& cloud,
+                           const char* name) {
       MethodScore m = score_trajectory(estimate, sim.platform.truth, o.seconds);
       m.method = name;
-      const SurfaceScore s = score_surface(cl::reproject(input.vehicle, estimate), surface);
+      const SurfaceScore s = score_surface(cloud, surface);
       m.surface_rms_m = s.surface_rms_m;
       m.point_rms_m = s.point_rms_m;
       return m;
     };
-    odometry = score(result.odometry, "odometry");
-    planes = score(result.corrected, "planes");
+    odometry = score(result.odometry, result.before, "odometry");
+    planes = score(result.corrected, result.after, "planes");
   }
 
   void write(common::StagedDirectory& dir) const {

@@ -10,13 +10,12 @@
 #include "chronoscan/laser/trajectory.hpp"
 
 namespace chronoscan::laser {
-namespace {
 
 // The calibration the simulator used. Its clocks agree with generate_points' without a
 // correction: a point's time there is the encoder's jitter-free axis (the lower envelope of
 // the arrivals, t_k + encoder_latency) minus encoder_latency, i.e. the simulator's host time
 // of the beam, on which the platform's trajectory is sampled.
-LaserCalibration true_calibration(const SimulatedCapture& cap, const SimulationOptions& o) {
+LaserCalibration true_calibration(const SimulatedCapture& cap) {
   const SimulationTruth& t = cap.truth;
   TimingCalibration timing;
   timing.pairing_offset_scans = t.pairing_offset_scans;
@@ -29,11 +28,8 @@ LaserCalibration true_calibration(const SimulatedCapture& cap, const SimulationO
   cal.timing = timing;
   cal.mechanics =
       NodderMechanics{t.gamma_min_deg, t.gamma_max_deg, t.encoder_v_min, t.encoder_v_max};
-  cal.T_vehicle_nodder = o.T_vehicle_nodder;
   return cal;
 }
-
-}  // namespace
 
 MovingCapture simulate_moving_capture(const CaptureSpec& spec, const PlatformSpec& platform) {
   const PlatformSpec defaults;
@@ -53,7 +49,8 @@ MovingCapture simulate_moving_capture(const CaptureSpec& spec, const PlatformSpe
   m.options = simulation_options(s);
   m.options.trajectory = m.platform.truth;
   m.capture = simulate_capture(m.options);
-  m.calibration = true_calibration(m.capture, m.options);
+  m.calibration = true_calibration(m.capture);
+  m.calibration.T_vehicle_nodder = m.options.T_vehicle_nodder;
   return m;
 }
 

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "chronoscan/laser/moving_capture.hpp"
 #include "chronoscan/laser/scan_planes.hpp"
 #include "chronoscan/laser/simulator.hpp"
 
@@ -20,19 +21,6 @@ constexpr double kDeg = M_PI / 180;
 
 double angle_deg(const Vec3& a, const Vec3& b) {
   return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) / kDeg;
-}
-
-LaserCalibration true_calibration(const SimulatedCapture& cap) {
-  LaserCalibration cal;
-  TimingCalibration t;
-  t.pairing_offset_scans = cap.truth.pairing_offset_scans;
-  t.first_scan_id = cap.truth.first_scan_id;
-  t.offset_s = t.offset_timestamps_s = cap.truth.timing_offset_s;
-  t.encoder_latency_s = cap.truth.encoder_latency_s;
-  cal.timing = t;
-  cal.mechanics = NodderMechanics{cap.truth.gamma_min_deg, cap.truth.gamma_max_deg,
-                                  cap.truth.encoder_v_min, cap.truth.encoder_v_max};
-  return cal;
 }
 
 /// A plane n.p = d with n towards the origin (d <= 0), as planes_from_lines reports them.

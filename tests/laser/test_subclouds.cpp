@@ -10,6 +10,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "chronoscan/laser/moving_capture.hpp"
 #include "chronoscan/laser/simulator.hpp"
 #include "chronoscan/laser/subclouds.hpp"
 
@@ -28,19 +29,6 @@ SimulationOptions options(const std::string& scene, std::uint64_t seed, double s
   o.nodder.gamma_min_deg = -25.3;
   o.nodder.gamma_max_deg = 43.1;
   return o;
-}
-
-LaserCalibration true_calibration(const SimulatedCapture& cap) {
-  LaserCalibration cal;
-  TimingCalibration t;
-  t.pairing_offset_scans = cap.truth.pairing_offset_scans;
-  t.first_scan_id = cap.truth.first_scan_id;
-  t.offset_s = t.offset_timestamps_s = cap.truth.timing_offset_s;
-  t.encoder_latency_s = cap.truth.encoder_latency_s;
-  cal.timing = t;
-  cal.mechanics = NodderMechanics{cap.truth.gamma_min_deg, cap.truth.gamma_max_deg,
-                                  cap.truth.encoder_v_min, cap.truth.encoder_v_max};
-  return cal;
 }
 
 /// The NodderMotion's turning times in [t0, t1]: u(phi) = m / 2 (a maximum for odd m),

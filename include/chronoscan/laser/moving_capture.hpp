@@ -22,6 +22,11 @@ struct MovingCapture {
   LaserCalibration calibration;
 };
 
+/// The calibration a simulated capture was made with, from its truth: timing (pairing, first
+/// scan ID, offset, encoder latency, the log's fingerprint) and mechanics; the mount is the
+/// log header's. Its point times agree with the simulator's host clock (moving_capture.cpp).
+LaserCalibration true_calibration(const SimulatedCapture& capture);
+
 /// The spec's scene, seed, timing, mode etc. as `laser simulate` uses them
 /// (simulation_options(spec)), with the trajectory replaced by platform.truth (spec.trajectory
 /// and spec.speed_mps are ignored). platform.seconds and platform.seed are taken from
